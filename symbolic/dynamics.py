@@ -1,0 +1,364 @@
+"""Chapter 8 of *Modern Robotics*: dynamics of open chains, derived symbolically.
+
+Two independent routes to the same joint torques:
+
+- **Lagrangian** (:func:`derive`): ``L = K - U`` with ``K = 1/2 qd^T M(q) qd``,
+  ``M = sum_i J_i^T G_i J_i`` from each link's body Jacobian, ``U`` from the
+  links' heights; the Euler-Lagrange equations; the Christoffel symbols,
+  ``C(q, qd)``, ``c(q, qd)`` and ``g(q)``; the equations of motion in the
+  sheet's three forms (0.2)-(0.4).
+- **Newton-Euler** (:func:`inverse_dynamics`): the recursive algorithm of
+  ch 8.3, whose backward pass is the rigid-body equation
+  ``F_b = G_b Vdot_b - [ad_{V_b}]^T G_b V_b`` for each link. The functions here
+  are the Modern Robotics library's (``InverseDynamics``, ``MassMatrix``, ...),
+  numeric or symbolic.
+
+``derive`` works in SymEngine (the UR5's expressions take seconds instead of
+minutes) and hands out SymPy matrices.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+import symengine as se
+import sympy as sp
+
+from ._backend import SYMENGINE, backend_of
+from .kinematics import fkin_space, jacobian_space
+from .rigid_motions import ad, adjoint, matrix_exp6, trans_inv, transform_twist, vec_to_se3
+from .robots import Robot
+
+__all__ = [
+    "rigid_body_wrench",
+    "inverse_dynamics",
+    "mass_matrix",
+    "vel_quadratic_forces",
+    "gravity_forces",
+    "end_effector_forces",
+    "forward_dynamics",
+    "derive",
+    "Derivation",
+]
+
+
+# --------------------------------------------------------------------------- Newton-Euler (numeric or symbolic)
+def rigid_body_wrench(G_b, V_b, Vdot_b):
+    """The rigid-body equations in the body frame ``F_b = G_b Vdot_b - [ad_{V_b}]^T G_b V_b`` (ch 8, eq 8.42)."""
+    xp = backend_of(G_b, V_b, Vdot_b)
+    G = xp.mat(G_b, (6, 6), "G_b")
+    V = xp.mat(V_b, (6,), "V_b")
+    Vd = xp.mat(Vdot_b, (6,), "Vdot_b")
+    return xp.mm(G, Vd) - xp.mm(xp.T(ad(V)), xp.mm(G, V))
+
+
+def _rnea_args(thetalist, dthetalist, ddthetalist, g, Ftip, Mlist, Glist, Slist):
+    xp = backend_of(thetalist, dthetalist, ddthetalist, g, Ftip)
+    S = xp.mat(Slist, (6, None), "Slist")
+    n = S.shape[1]
+    Ml = [xp.mat(m, (4, 4), f"Mlist[{i}]") for i, m in enumerate(Mlist)]
+    Gl = [xp.mat(G, (6, 6), f"Glist[{i}]") for i, G in enumerate(Glist)]
+    if len(Ml) != n + 1 or len(Gl) != n:
+        raise ValueError(f"Mlist must hold n + 1 = {n + 1} frames and Glist n = {n} inertias; got {len(Ml)} and {len(Gl)}")
+    vals = [xp.mat(v, (n,), name) for v, name in ((thetalist, "thetalist"), (dthetalist, "dthetalist"), (ddthetalist, "ddthetalist"))]
+    return xp, S, n, Ml, Gl, vals, xp.mat(g, (3,), "g"), xp.mat(Ftip, (6,), "Ftip")
+
+
+def inverse_dynamics(thetalist, dthetalist, ddthetalist, g, Ftip, Mlist, Glist, Slist):
+    """Recursive Newton-Euler inverse dynamics ``tau(theta, theta_dot, theta_ddot)`` (ch 8.3.2, the library's ``InverseDynamics``).
+
+    Forward pass: each link's twist ``V_i = Ad_{T_i,i-1} V_{i-1} + A_i thd_i`` and
+    acceleration ``Vd_i = Ad_{T_i,i-1} Vd_{i-1} + ad_{V_i} A_i thd_i + A_i thdd_i``, the
+    base accelerating at ``-g`` to account for gravity. Backward pass: the
+    rigid-body equation :func:`rigid_body_wrench` for each link, plus the
+    wrench its child applies; ``tau_i = F_i^T A_i``. ``Ftip`` is the wrench the
+    end-effector applies to the environment, in the end-effector frame.
+    """
+    xp, S, n, Ml, Gl, (th, thd, thdd), g, Ftip = _rnea_args(
+        thetalist, dthetalist, ddthetalist, g, Ftip, Mlist, Glist, Slist
+    )
+    Mi = xp.eye(4)
+    A, AdT = [], []
+    V = xp.zeros(6)
+    Vd = xp.vstack(xp.zeros(3), -g) if xp.symbolic else np.concatenate([np.zeros(3), -g])
+    Vs, Vds = [], []
+    for i in range(n):
+        Mi = xp.mm(Mi, Ml[i])
+        Ai = xp.mm(adjoint(trans_inv(Mi)), xp.col(S, i))
+        Ti = xp.mm(matrix_exp6(vec_to_se3(Ai * -th[i])), trans_inv(Ml[i]))  # T_{i,i-1}
+        Adi = adjoint(Ti)
+        V = xp.mm(Adi, V) + Ai * thd[i]
+        Vd = xp.mm(Adi, Vd) + Ai * thdd[i] + xp.mm(ad(V), Ai) * thd[i]
+        A.append(Ai)
+        AdT.append(Adi)
+        Vs.append(V)
+        Vds.append(Vd)
+    AdT.append(adjoint(trans_inv(Ml[n])))
+    F = Ftip
+    tau = [None] * n
+    for i in reversed(range(n)):
+        F = xp.mm(xp.T(AdT[i + 1]), F) + rigid_body_wrench(Gl[i], Vs[i], Vds[i])
+        tau[i] = xp.dot(F, A[i])
+    return xp.vec(tau)
+
+
+def mass_matrix(thetalist, Mlist, Glist, Slist):
+    """``M(theta)``, column ``i`` the torques for ``theta_ddot = e_i`` without gravity or velocity (the library's ``MassMatrix``)."""
+    xp = backend_of(thetalist)
+    n = len(thetalist)
+    cols = []
+    for i in range(n):
+        e = [0] * n
+        e[i] = 1
+        cols.append(inverse_dynamics(thetalist, [0] * n, e, [0, 0, 0], [0] * 6, Mlist, Glist, Slist))
+    return xp.hstack(*cols) if xp.symbolic else np.column_stack(cols)
+
+
+def vel_quadratic_forces(thetalist, dthetalist, Mlist, Glist, Slist):
+    """Coriolis and centripetal torques ``c(theta, theta_dot)`` (the library's ``VelQuadraticForces``)."""
+    n = len(thetalist)
+    return inverse_dynamics(thetalist, dthetalist, [0] * n, [0, 0, 0], [0] * 6, Mlist, Glist, Slist)
+
+
+def gravity_forces(thetalist, g, Mlist, Glist, Slist):
+    """Gravity torques ``g(theta)`` (the library's ``GravityForces``)."""
+    n = len(thetalist)
+    return inverse_dynamics(thetalist, [0] * n, [0] * n, g, [0] * 6, Mlist, Glist, Slist)
+
+
+def end_effector_forces(thetalist, Ftip, Mlist, Glist, Slist):
+    """Joint torques ``J_b^T F_tip`` that create the tip wrench ``Ftip`` (the library's ``EndEffectorForces``)."""
+    n = len(thetalist)
+    return inverse_dynamics(thetalist, [0] * n, [0] * n, [0, 0, 0], Ftip, Mlist, Glist, Slist)
+
+
+def forward_dynamics(thetalist, dthetalist, taulist, g, Ftip, Mlist, Glist, Slist):
+    """``theta_ddot = M^{-1} (tau - c - g - J^T F_tip)`` (ch 8.3.3, the library's ``ForwardDynamics``)."""
+    n = len(thetalist)
+    h = inverse_dynamics(thetalist, dthetalist, [0] * n, g, Ftip, Mlist, Glist, Slist)
+    Mm = mass_matrix(thetalist, Mlist, Glist, Slist)
+    xp = backend_of(thetalist, dthetalist, taulist)
+    tau = xp.mat(taulist, (n,), "taulist")
+    return Mm.LUsolve(tau - h) if xp.symbolic else np.linalg.solve(Mm, tau - h)
+
+
+# --------------------------------------------------------------------------- Lagrangian derivation
+def _matrix(rows, cols, entry):
+    return se.Matrix([[entry(i, j) for j in range(cols)] for i in range(rows)])
+
+
+def _to_sympy(x):
+    return sp.Matrix(x) if isinstance(x, se.DenseMatrix) else sp.sympify(x)
+
+
+class Derivation:
+    """The symbolic model of one robot: kinematics and Lagrangian dynamics.
+
+    Every attribute is computed on first use (SymEngine inside) and returned as
+    SymPy. Symbols: ``q`` (``theta_i``), ``qd`` (``thetadot_i``), ``qdd``.
+    """
+
+    def __init__(self, robot: Robot, progress: bool = False):
+        if not isinstance(robot, Robot):
+            raise ValueError(f"robot must be a symbolic.robots.Robot; got {type(robot).__name__}")
+        self.robot = robot
+        self.n = robot.n
+        self.progress = progress
+        n = self.n
+        self._q = se.Matrix([se.Symbol(f"theta_{i + 1}") for i in range(n)])
+        self._qd = se.Matrix([se.Symbol(f"thetadot_{i + 1}") for i in range(n)])
+        self._qdd = se.Matrix([se.Symbol(f"thetaddot_{i + 1}") for i in range(n)])
+        self.q, self.qd, self.qdd = (_to_sympy(v) for v in (self._q, self._qd, self._qdd))
+
+    def _step(self, what):
+        if self.progress:
+            import sys
+
+            print(f"[derive {self.robot.name}] {what}", file=sys.stderr, flush=True)
+
+    # ----- kinematics (SymEngine)
+    @cached_property
+    def _link_frames(self):
+        """``T_{0i}(q) = e^{[S1]q1} ... e^{[Si]qi} M_{0i}`` for each link (ch 4)."""
+        self._step("link frames T_0i(q)")
+        r = self.robot
+        S = SYMENGINE.mat(r.Slist, (6, self.n), "Slist")
+        P = se.eye(4)
+        frames = []
+        for i, M0i in enumerate(r.link_frames_home):
+            P = P * matrix_exp6(vec_to_se3(S[:, i] * self._q[i]))
+            frames.append(P * SYMENGINE.mat(M0i, (4, 4), "M0i"))
+        return frames
+
+    @cached_property
+    def _T(self):
+        return fkin_space(SYMENGINE.mat(self.robot.M, (4, 4), "M"), SYMENGINE.mat(self.robot.Slist, (6, self.n), "S"), self._q)
+
+    @cached_property
+    def _Js(self):
+        self._step("space Jacobian J_s(q)")
+        return jacobian_space(SYMENGINE.mat(self.robot.Slist, (6, self.n), "S"), self._q)
+
+    @cached_property
+    def _Jb(self):
+        return transform_twist(trans_inv(self._T), self._Js)  # J_b = Ad_{T_bs} J_s (ch 5, eq 5.22)
+
+    @cached_property
+    def _link_jacobians(self):
+        """Body Jacobian of each link frame: ``J_i = Ad_{T_{0i}^{-1}} [J_s1 ... J_si 0 ... 0]``."""
+        self._step("link Jacobians J_i(q)")
+        out = []
+        for i, T0i in enumerate(self._link_frames):
+            cols = self._Js[:, : i + 1]
+            Ji = transform_twist(trans_inv(T0i), cols)
+            if i + 1 < self.n:
+                Ji = Ji.row_join(se.zeros(6, self.n - i - 1))
+            out.append(Ji)
+        return out
+
+    # ----- dynamics (SymEngine)
+    @cached_property
+    def _M(self):
+        """``M(q) = sum_i J_i^T G_i J_i`` (ch 8, eq 8.55)."""
+        self._step("mass matrix M(q) = sum J_i^T G_i J_i")
+        n = self.n
+        Mm = se.zeros(n, n)
+        for Ji, G in zip(self._link_jacobians, self.robot.Glist, strict=True):
+            GJ = SYMENGINE.mat(G, (6, 6), "G") * Ji
+            Mm = Mm + Ji.T * GJ
+        # exact symmetry: compute the upper triangle once
+        tidy = se.expand if n <= 3 else (lambda e: e)
+        return _matrix(n, n, lambda i, j: tidy(Mm[min(i, j), max(i, j)]))
+
+    @cached_property
+    def _U(self):
+        """Potential energy ``U(q) = -sum_i m_i g . p_i(q)`` of the links' centres of mass."""
+        g = self.robot.gravity
+        U = se.Integer(0)
+        for m, T in zip(self.robot.masses, self._link_frames, strict=True):
+            U = U - SYMENGINE.exact(float(m)) * sum(SYMENGINE.exact(float(g[k])) * T[k, 3] for k in range(3))
+        return U
+
+    @cached_property
+    def _g(self):
+        """``g(q) = dU/dq`` (ch 8, eq 8.1)."""
+        return se.Matrix([self._U.diff(qi) for qi in self._q])
+
+    @cached_property
+    def _dM(self):
+        """``dM_ij/dq_k`` as a nested list ``[k][i][j]``."""
+        self._step("derivatives dM/dq_k")
+        n = self.n
+        out = []
+        for k in range(n):
+            Dk = [[None] * n for _ in range(n)]
+            for i in range(n):
+                for j in range(i, n):
+                    Dk[i][j] = Dk[j][i] = self._M[i, j].diff(self._q[k])
+            out.append(Dk)
+        return out
+
+    @cached_property
+    def _Gamma(self):
+        """Christoffel symbols ``Gamma_ijk = 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i)`` (ch 8, eq 8.9), ``[i][j][k]``."""
+        self._step("Christoffel symbols Gamma_ijk")
+        n, dM = self.n, self._dM
+        G = [[[None] * n for _ in range(n)] for _ in range(n)]
+        for i in range(n):
+            for j in range(n):
+                for k in range(j, n):
+                    G[i][j][k] = G[i][k][j] = (dM[k][i][j] + dM[j][i][k] - dM[i][j][k]) / 2
+        return G
+
+    @cached_property
+    def _C(self):
+        """Coriolis matrix ``C_ij(q, qd) = sum_k Gamma_ijk qd_k`` (ch 8, eq 8.10)."""
+        n = self.n
+        return _matrix(n, n, lambda i, j: sum(self._Gamma[i][j][k] * self._qd[k] for k in range(n)))
+
+    @cached_property
+    def _c(self):
+        """``c(q, qd) = C(q, qd) qd = qd^T Gamma(q) qd``."""
+        return self._C * self._qd
+
+    @cached_property
+    def _K(self):
+        return (self._qd.T * self._M * self._qd)[0, 0] / 2
+
+    @cached_property
+    def _tau_newton_euler(self):
+        self._step("recursive Newton-Euler tau(q, qd, qdd)")
+        r = self.robot
+        return inverse_dynamics(self._q, self._qd, self._qdd, r.gravity, [0] * 6, r.Mlist, r.Glist, r.Slist)
+
+    @cached_property
+    def _euler_lagrange(self):
+        """``tau = d/dt (dL/dqd) - dL/dq`` with the time derivative by the chain rule (ch 8, eq 8.3)."""
+        self._step("Euler-Lagrange equations")
+        L = self._K - self._U
+        q, qd, qdd = self._q, self._qd, self._qdd
+        dL_dqd = [L.diff(v) for v in qd]
+        return se.Matrix(
+            [
+                sum(p.diff(q[j]) * qd[j] + p.diff(qd[j]) * qdd[j] for j in range(self.n)) - L.diff(q[i])
+                for i, p in enumerate(dL_dqd)
+            ]
+        )
+
+    # ----- the public SymPy face
+    T = property(lambda self: _to_sympy(self._T), doc="End-effector pose ``T(q)`` (ch 4, eq 4.14).")
+    Js = property(lambda self: _to_sympy(self._Js), doc="Space Jacobian ``J_s(q)`` (ch 5, eq 5.11).")
+    Jb = property(lambda self: _to_sympy(self._Jb), doc="Body Jacobian ``J_b(q)`` (ch 5, eq 5.18).")
+    link_frames = property(lambda self: [_to_sympy(T) for T in self._link_frames], doc="``T_{0i}(q)``.")
+    link_jacobians = property(lambda self: [_to_sympy(J) for J in self._link_jacobians], doc="Body Jacobian of each link.")
+    M = property(lambda self: _to_sympy(self._M), doc="Mass matrix ``M(q)``.")
+    g = property(lambda self: _to_sympy(self._g), doc="Gravity torques ``g(q) = dU/dq``.")
+    C = property(lambda self: _to_sympy(self._C), doc="Coriolis matrix ``C(q, qd)``.")
+    c = property(lambda self: _to_sympy(self._c), doc="Velocity-product torques ``c(q, qd) = C qd``.")
+    kinetic_energy = property(lambda self: _to_sympy(self._K), doc="``K = 1/2 qd^T M(q) qd`` (ch 8, eq 8.54).")
+    potential_energy = property(lambda self: _to_sympy(self._U), doc="``U(q)``.")
+    lagrangian = property(lambda self: _to_sympy(self._K - self._U), doc="``L = K - U`` (ch 8, eq 8.2).")
+    euler_lagrange = property(lambda self: _to_sympy(self._euler_lagrange), doc="``d/dt dL/dqd - dL/dq``.")
+    tau_newton_euler = property(lambda self: _to_sympy(self._tau_newton_euler), doc="``tau`` by Newton-Euler.")
+
+    @property
+    def Gamma(self):
+        """Christoffel symbols as a SymPy ``Array`` of shape ``(n, n, n)``, ``Gamma[i, j, k]``."""
+        return sp.Array([[[sp.sympify(e) for e in row] for row in plane] for plane in self._Gamma])
+
+    def equations_of_motion(self, form: str = "christoffel"):
+        """``tau`` as the sheet writes it (ch 8): ``"c"`` eq 0.2 ``M qdd + c + dU/dq``,
+        ``"coriolis"`` eq 0.3 ``M qdd + C qd + g``, ``"christoffel"`` eq 0.4 ``M qdd + qd^T Gamma qd + g``.
+
+        Returns a SymPy column; the forms are equal, term by term.
+        """
+        if form == "c":
+            e = self._M * self._qdd + self._c + self._g
+        elif form == "coriolis":
+            e = self._M * self._qdd + self._C * self._qd + self._g
+        elif form == "christoffel":
+            n, G, qd = self.n, self._Gamma, self._qd
+            quad = se.Matrix([sum(qd[j] * G[i][j][k] * qd[k] for j in range(n) for k in range(n)) for i in range(n)])
+            e = self._M * self._qdd + quad + self._g
+        else:
+            raise ValueError(f"form must be 'c', 'coriolis' or 'christoffel'; got {form!r}")
+        return _to_sympy(e)
+
+    def latex(self, name: str) -> str:
+        """LaTeX of one attribute (``"M"``, ``"g"``, ``"C"``, ...), simplified for arms of up to 3 joints."""
+        e = getattr(self, name)
+        if self.n <= 3:
+            e = sp.simplify(e) if not isinstance(e, sp.NDimArray) else e.applyfunc(sp.simplify)
+        return sp.latex(e)
+
+    def compile(self, **kwargs):
+        """The compiled numeric model (same as :func:`symbolic.compile_model`)."""
+        from .codegen import compile_model
+
+        return compile_model(self.robot, **kwargs)
+
+
+def derive(robot: Robot, progress: bool = False) -> Derivation:
+    """Derive a robot's kinematics and dynamics symbolically (lazily, attribute by attribute)."""
+    return Derivation(robot, progress=progress)
