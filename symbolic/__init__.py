@@ -1,8 +1,9 @@
 """mr-gym's math: *Modern Robotics* chapters 2-8, symbolic and numeric."""
-from .rigid_motions import *  # noqa: F403
-from .config_space import *  # noqa: F403
-from .kinematics import *  # noqa: F403
-from .inverse_kinematics import *  # noqa: F403
-from .dynamics import *  # noqa: F403
+
 from . import robots  # noqa: F401
 from .codegen import CompiledModel, compile_model  # noqa: F401
+from .config_space import *  # noqa: F403
+from .dynamics import *  # noqa: F403
+from .inverse_kinematics import *  # noqa: F403
+from .kinematics import *  # noqa: F403
+from .rigid_motions import *  # noqa: F403

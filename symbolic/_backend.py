@@ -11,21 +11,24 @@ faster than SymPy on the UR5's expression trees).
 from __future__ import annotations
 
 import math
+import sys
 from fractions import Fraction
 
 import numpy as np
 import symengine as se
-import sympy as sp
 
-__all__ = ["backend_of", "is_symbolic", "NUMPY", "SYMPY", "SYMENGINE"]
+__all__ = ["NUMPY", "SYMENGINE", "backend_of", "is_symbolic", "sympy_backend"]
 
 
 def _is_sympy(x) -> bool:
-    return isinstance(x, (sp.MatrixBase, sp.Basic))
+    # SymPy is imported only by code that makes SymPy objects, so an argument can only be
+    # one if SymPy is loaded: ``import symbolic`` stays fast for purely numeric users.
+    sp = sys.modules.get("sympy")
+    return sp is not None and isinstance(x, (sp.MatrixBase, sp.Basic))
 
 
 def _is_symengine(x) -> bool:
-    return isinstance(x, (se.DenseMatrix, se.Basic)) and not isinstance(x, sp.Basic)
+    return isinstance(x, (se.DenseMatrix, se.Basic))
 
 
 def _scan(x):
@@ -105,7 +108,7 @@ class _Numeric:
 
     @staticmethod
     def is_zero(x, tol=1e-12):
-        return abs(x) < tol
+        return abs(x) <= tol
 
 
 class _Symbolic:
@@ -134,13 +137,13 @@ class _Symbolic:
             f = Fraction(float(e)).limit_denominator(64)
             if float(f) == float(e):
                 return self.lib.Integer(f.numerator) / f.denominator
-            return self.lib.Float(float(e)) if self.lib is sp else self.lib.RealDouble(float(e))
+            return self.lib.Float(float(e)) if self.name == "sympy" else self.lib.RealDouble(float(e))
         return e
 
     def mat(self, x, shape, name):
         try:
             m = self._matrix(x)
-        except Exception as exc:  # noqa: BLE001 - any conversion failure is a bad argument
+        except Exception as exc:
             raise ValueError(f"{name} must be a matrix of shape {_fmt(shape)}; got {x!r}") from exc
         if len(shape) == 1:
             if m.shape == (1, shape[0]):
@@ -154,7 +157,7 @@ class _Symbolic:
     def scalar(self, x, name):
         try:
             return self.lib.sympify(x)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             raise ValueError(f"{name} must be a scalar expression; got {x!r}") from exc
 
     def eye(self, n):
@@ -219,8 +222,17 @@ class _Symbolic:
 
 
 NUMPY = _Numeric()
-SYMPY = _Symbolic(sp)
 SYMENGINE = _Symbolic(se)
+_SYMPY = []
+
+
+def sympy_backend():
+    """The SymPy namespace (SymPy is imported on first use)."""
+    if not _SYMPY:
+        import sympy
+
+        _SYMPY.append(_Symbolic(sympy))
+    return _SYMPY[0]
 
 
 def backend_of(*args):
@@ -229,7 +241,7 @@ def backend_of(*args):
     if "symengine" in kinds:
         return SYMENGINE
     if "sympy" in kinds:
-        return SYMPY
+        return sympy_backend()
     return NUMPY
 
 

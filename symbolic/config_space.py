@@ -9,9 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import sympy as sp
-
-__all__ = ["grubler", "Mechanism", "MECHANISMS", "pfaffian_constraints", "four_bar_loop_closure"]
+__all__ = ["MECHANISMS", "Mechanism", "four_bar_loop_closure", "grubler", "pfaffian_constraints"]
 
 
 def grubler(N: int, J: int, f, m: int) -> int:
@@ -79,6 +77,8 @@ def four_bar_loop_closure(lengths=None):
     the same with ``sin``, and ``th1 + th2 + th3 + th4 - 2 pi = 0``. Returns
     ``(g, theta, L)`` with SymPy symbols; ``lengths`` substitutes numbers for ``L``.
     """
+    import sympy as sp
+
     th = sp.Matrix(sp.symbols("theta1:5", real=True))
     L = sp.Matrix(sp.symbols("L1:5", positive=True))
     cum = [sum(th[: i + 1]) for i in range(4)]
@@ -101,6 +101,8 @@ def pfaffian_constraints(g, theta):
 
     Differentiating ``g(theta(t)) = 0`` in time gives ``A(theta) theta_dot = 0`` (ch 2.4, eq 2.6).
     """
+    import sympy as sp
+
     g = sp.Matrix(g)
     theta = sp.Matrix(theta)
     if not g.free_symbols & set(theta):

@@ -23,7 +23,6 @@ from functools import cached_property
 
 import numpy as np
 import symengine as se
-import sympy as sp
 
 from ._backend import SYMENGINE, backend_of
 from .kinematics import fkin_space, jacobian_space
@@ -31,15 +30,15 @@ from .rigid_motions import ad, adjoint, matrix_exp6, trans_inv, transform_twist,
 from .robots import Robot
 
 __all__ = [
-    "rigid_body_wrench",
-    "inverse_dynamics",
-    "mass_matrix",
-    "vel_quadratic_forces",
-    "gravity_forces",
+    "Derivation",
+    "derive",
     "end_effector_forces",
     "forward_dynamics",
-    "derive",
-    "Derivation",
+    "gravity_forces",
+    "inverse_dynamics",
+    "mass_matrix",
+    "rigid_body_wrench",
+    "vel_quadratic_forces",
 ]
 
 
@@ -60,8 +59,13 @@ def _rnea_args(thetalist, dthetalist, ddthetalist, g, Ftip, Mlist, Glist, Slist)
     Ml = [xp.mat(m, (4, 4), f"Mlist[{i}]") for i, m in enumerate(Mlist)]
     Gl = [xp.mat(G, (6, 6), f"Glist[{i}]") for i, G in enumerate(Glist)]
     if len(Ml) != n + 1 or len(Gl) != n:
-        raise ValueError(f"Mlist must hold n + 1 = {n + 1} frames and Glist n = {n} inertias; got {len(Ml)} and {len(Gl)}")
-    vals = [xp.mat(v, (n,), name) for v, name in ((thetalist, "thetalist"), (dthetalist, "dthetalist"), (ddthetalist, "ddthetalist"))]
+        raise ValueError(
+            f"Mlist must hold n + 1 = {n + 1} frames and Glist n = {n} inertias; got {len(Ml)} and {len(Gl)}"
+        )
+    vals = [
+        xp.mat(v, (n,), name)
+        for v, name in ((thetalist, "thetalist"), (dthetalist, "dthetalist"), (ddthetalist, "ddthetalist"))
+    ]
     return xp, S, n, Ml, Gl, vals, xp.mat(g, (3,), "g"), xp.mat(Ftip, (6,), "Ftip")
 
 
@@ -149,6 +153,8 @@ def _matrix(rows, cols, entry):
 
 
 def _to_sympy(x):
+    import sympy as sp
+
     return sp.Matrix(x) if isinstance(x, se.DenseMatrix) else sp.sympify(x)
 
 
@@ -193,7 +199,9 @@ class Derivation:
 
     @cached_property
     def _T(self):
-        return fkin_space(SYMENGINE.mat(self.robot.M, (4, 4), "M"), SYMENGINE.mat(self.robot.Slist, (6, self.n), "S"), self._q)
+        return fkin_space(
+            SYMENGINE.mat(self.robot.M, (4, 4), "M"), SYMENGINE.mat(self.robot.Slist, (6, self.n), "S"), self._q
+        )
 
     @cached_property
     def _Js(self):
@@ -294,7 +302,12 @@ class Derivation:
 
     @cached_property
     def _euler_lagrange(self):
-        """``tau = d/dt (dL/dqd) - dL/dq`` with the time derivative by the chain rule (ch 8, eq 8.3)."""
+        """``tau = d/dt (dL/dqd) - dL/dq`` with the time derivative by the chain rule (ch 8, eq 8.3).
+
+        This differentiates the whole Lagrangian: instant for up to 3 joints, but for
+        the UR5 it takes minutes and gigabytes. :meth:`equations_of_motion` gives
+        the same torques from ``M``, ``Gamma`` and ``g`` at a fraction of the cost.
+        """
         self._step("Euler-Lagrange equations")
         L = self._K - self._U
         q, qd, qdd = self._q, self._qd, self._qdd
@@ -311,7 +324,9 @@ class Derivation:
     Js = property(lambda self: _to_sympy(self._Js), doc="Space Jacobian ``J_s(q)`` (ch 5, eq 5.11).")
     Jb = property(lambda self: _to_sympy(self._Jb), doc="Body Jacobian ``J_b(q)`` (ch 5, eq 5.18).")
     link_frames = property(lambda self: [_to_sympy(T) for T in self._link_frames], doc="``T_{0i}(q)``.")
-    link_jacobians = property(lambda self: [_to_sympy(J) for J in self._link_jacobians], doc="Body Jacobian of each link.")
+    link_jacobians = property(
+        lambda self: [_to_sympy(J) for J in self._link_jacobians], doc="Body Jacobian of each link."
+    )
     M = property(lambda self: _to_sympy(self._M), doc="Mass matrix ``M(q)``.")
     g = property(lambda self: _to_sympy(self._g), doc="Gravity torques ``g(q) = dU/dq``.")
     C = property(lambda self: _to_sympy(self._C), doc="Coriolis matrix ``C(q, qd)``.")
@@ -325,6 +340,8 @@ class Derivation:
     @property
     def Gamma(self):
         """Christoffel symbols as a SymPy ``Array`` of shape ``(n, n, n)``, ``Gamma[i, j, k]``."""
+        import sympy as sp
+
         return sp.Array([[[sp.sympify(e) for e in row] for row in plane] for plane in self._Gamma])
 
     def equations_of_motion(self, form: str = "christoffel"):
@@ -347,6 +364,8 @@ class Derivation:
 
     def latex(self, name: str) -> str:
         """LaTeX of one attribute (``"M"``, ``"g"``, ``"C"``, ...), simplified for arms of up to 3 joints."""
+        import sympy as sp
+
         e = getattr(self, name)
         if self.n <= 3:
             e = sp.simplify(e) if not isinstance(e, sp.NDimArray) else e.applyfunc(sp.simplify)

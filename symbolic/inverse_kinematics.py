@@ -19,17 +19,17 @@ from .kinematics import fkin_body, fkin_space, jacobian_body, jacobian_space
 from .rigid_motions import _transform, adjoint, matrix_log6, se3_to_vec, trans_inv
 
 __all__ = [
-    "law_of_cosines",
+    "IKResult",
+    "generalized_inverse",
     "ik_planar_2r",
     "ik_planar_3r",
-    "right_inverse",
-    "left_inverse",
-    "generalized_inverse",
-    "newton_raphson",
+    "ikin",
     "ikin_body",
     "ikin_space",
-    "ikin",
-    "IKResult",
+    "law_of_cosines",
+    "left_inverse",
+    "newton_raphson",
+    "right_inverse",
     "wrap_angles",
 ]
 

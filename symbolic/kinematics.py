@@ -14,16 +14,16 @@ from ._backend import NUMPY, backend_of
 from .rigid_motions import _transform, adjoint, matrix_exp6, vec_to_se3
 
 __all__ = [
-    "fkin_space",
-    "fkin_body",
-    "jacobian_space",
-    "jacobian_body",
-    "coordinate_jacobian",
-    "joint_torques",
-    "jacobian_rank",
-    "is_singular",
-    "manipulability",
     "TWIST_ROWS",
+    "coordinate_jacobian",
+    "fkin_body",
+    "fkin_space",
+    "is_singular",
+    "jacobian_body",
+    "jacobian_rank",
+    "jacobian_space",
+    "joint_torques",
+    "manipulability",
 ]
 
 #: Named subspaces of a twist ``(omega, v)`` for :func:`jacobian_rank` and :func:`manipulability`.
@@ -117,7 +117,9 @@ def _rows(J, rows):
     try:
         return J[list(idx), :]
     except (TypeError, IndexError) as exc:
-        raise ValueError(f"rows must be one of {sorted(TWIST_ROWS)} or a list of row indices of J; got {rows!r}") from exc
+        raise ValueError(
+            f"rows must be one of {sorted(TWIST_ROWS)} or a list of row indices of J; got {rows!r}"
+        ) from exc
 
 
 def jacobian_rank(J, rows="full", tol: float = 1e-6) -> int:

@@ -22,37 +22,37 @@ from ._backend import NUMPY, backend_of
 
 __all__ = [
     "ROTATION_TOL",
+    "ad",
+    "adjoint",
+    "axis_ang3",
+    "axis_ang6",
+    "distance_to_se3",
+    "distance_to_so3",
+    "matrix_exp3",
+    "matrix_exp6",
+    "matrix_log3",
+    "matrix_log6",
     "near_zero",
     "normalize",
-    "vec_to_so3",
-    "so3_to_vec",
-    "axis_ang3",
-    "matrix_exp3",
-    "matrix_log3",
+    "project_to_se3",
+    "project_to_so3",
     "rot_inv",
     "rotate",
     "rp_to_trans",
-    "trans_to_rp",
-    "trans_inv",
-    "vec_to_se3",
+    "screw_motion",
+    "screw_to_axis",
     "se3_to_vec",
-    "adjoint",
+    "so3_to_vec",
+    "solve_linear_ode",
+    "test_if_se3",
+    "test_if_so3",
+    "trans_inv",
+    "trans_to_rp",
     "transform_twist",
     "transform_wrench",
     "twist_from_trajectory",
-    "screw_to_axis",
-    "axis_ang6",
-    "matrix_exp6",
-    "matrix_log6",
-    "screw_motion",
-    "solve_linear_ode",
-    "project_to_so3",
-    "project_to_se3",
-    "distance_to_so3",
-    "distance_to_se3",
-    "test_if_so3",
-    "test_if_se3",
-    "ad",
+    "vec_to_se3",
+    "vec_to_so3",
 ]
 
 #: How far (Frobenius norm of R^T R - I, as the library's ``DistanceToSO3``) a
@@ -330,8 +330,10 @@ def axis_ang6(expc6):
     xp = backend_of(expc6)
     V = xp.mat(expc6, (6,), "expc6")
     _, theta = _axis_and_distance(xp, xp.seg(V, 0, 3))
-    if xp.is_zero(theta, 0.0):
-        _, theta = _axis_and_distance(xp, xp.seg(V, 3, 6))
+    _, dist = _axis_and_distance(xp, xp.seg(V, 3, 6))
+    # omega counts as zero only where v / |omega| would overflow (the library's cut is 1e-6)
+    if xp.is_zero(theta, 0.0) or (not xp.symbolic and theta < 1e-150 * dist):
+        theta = dist
     if xp.is_zero(theta, 0.0):
         return V, theta
     return V / theta, theta
@@ -349,7 +351,7 @@ def matrix_exp6(se3mat):
     w, v = xp.seg(S, 0, 3), xp.seg(S, 3, 6)
     if xp.is_zero(theta, 0.0):
         return xp.eye(4) if xp.symbolic else np.eye(4)
-    if xp.is_zero(xp.norm(w) if not xp.symbolic else sum(e**2 for e in w), 0.0):
+    if xp.is_zero(xp.norm(w) if not xp.symbolic else sum(e**2 for e in w), 1e-100):
         return _homogeneous(xp, xp.eye(3), v * theta)
     W = vec_to_so3(w)
     G = theta * xp.eye(3) + (1 - xp.cos(theta)) * W + (theta - xp.sin(theta)) * xp.mm(W, W)

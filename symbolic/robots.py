@@ -17,7 +17,7 @@ import numpy as np
 
 from .rigid_motions import distance_to_so3
 
-__all__ = ["Robot", "planar_2r", "planar_3r", "ur5", "spatial_inertia", "ROBOTS"]
+__all__ = ["ROBOTS", "Robot", "planar_2r", "planar_3r", "spatial_inertia", "ur5"]
 
 
 def spatial_inertia(I_b, mass):
@@ -98,7 +98,9 @@ class Robot:
             if np.abs(G - G.T).max() > 1e-12:
                 raise ValueError(f"Glist[{i}] is not symmetric")
             if np.abs(G[:3, 3:]).max() > 0 or np.abs(G[3:, :3]).max() > 0:
-                raise ValueError(f"Glist[{i}] couples rotation and translation: link frames must sit at the centre of mass")
+                raise ValueError(
+                    f"Glist[{i}] couples rotation and translation: link frames must sit at the centre of mass"
+                )
             m = G[3, 3]
             if m <= 0 or np.abs(G[3:, 3:] - m * np.eye(3)).max() > 1e-12:
                 raise ValueError(f"Glist[{i}] must have a positive mass m I in its lower-right block")

@@ -1,0 +1,126 @@
+"""UR5 dynamics speed: the compiled model beside pinocchio (C++, called from Python) and the
+Modern Robotics library, in one run, as ratios; plus cold and warm build times.
+
+    python benchmarks/dynamics.py
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import modern_robotics as mr
+import numpy as np
+import pinocchio as pin
+
+from symbolic import compile_model, robots
+from symbolic.interop import to_pinocchio
+
+try:
+    from benchmarks._timing import per_call_us, table
+except ImportError:
+    from _timing import per_call_us, table
+
+ROOT = Path(__file__).resolve().parents[1]
+BUILD = """
+import json, sys, time
+t0 = time.perf_counter()
+from symbolic import compile_model, robots
+m = compile_model(robots.ur5(), progress=False)
+t1 = time.perf_counter()
+m.forward_dynamics([0.0] * 6, [0.0] * 6, [0.0] * 6)  # loads that kernel from numba's cache
+sys.stdout.write(json.dumps({"seconds": t1 - t0, "first_call": time.perf_counter() - t0}))
+"""
+
+
+def build_times() -> dict:
+    """Cold (fresh cache: derive + generate + numba) and warm (import + load) in fresh processes."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, MR_GYM_CACHE=cache, PYTHONPATH=str(ROOT))
+        out = {}
+        for kind in ("cold", "warm"):
+            p = subprocess.run([sys.executable, "-c", BUILD], env=env, capture_output=True, text=True, check=True)
+            out[kind] = json.loads(p.stdout)
+    return out
+
+
+def run(batch: int = 1024) -> tuple[str, dict]:
+    r = robots.ur5()
+    m = compile_model(r, progress=False)
+    pm = to_pinocchio(r)
+    pd = pm.createData()
+    rng = np.random.default_rng(0)
+    q, qd, qdd = rng.uniform(-np.pi, np.pi, 6), rng.normal(size=6), rng.normal(size=6)
+    tau = m.inverse_dynamics(q, qd, qdd)
+    g, F0, Ml, Gl, Sl = r.gravity, np.zeros(6), r.Mlist, r.Glist, r.Slist
+    cases = [
+        (
+            "forward dynamics",
+            lambda: m.forward_dynamics(q, qd, tau),
+            lambda: pin.aba(pm, pd, q, qd, tau),
+            lambda: mr.ForwardDynamics(q, qd, tau, g, F0, Ml, Gl, Sl),
+        ),
+        (
+            "inverse dynamics",
+            lambda: m.inverse_dynamics(q, qd, qdd),
+            lambda: pin.rnea(pm, pd, q, qd, qdd),
+            lambda: mr.InverseDynamics(q, qd, qdd, g, F0, Ml, Gl, Sl),
+        ),
+        ("mass matrix M", lambda: m.mass_matrix(q), lambda: pin.crba(pm, pd, q), lambda: mr.MassMatrix(q, Ml, Gl, Sl)),
+        (
+            "velocity forces c",
+            lambda: m.velocity_forces(q, qd),
+            lambda: pin.nonLinearEffects(pm, pd, q, qd) - pin.computeGeneralizedGravity(pm, pd, q),
+            lambda: mr.VelQuadraticForces(q, qd, Ml, Gl, Sl),
+        ),
+        (
+            "bias c + g (pinocchio's nonLinearEffects)",
+            lambda: m.bias_forces(q, qd),
+            lambda: pin.nonLinearEffects(pm, pd, q, qd),
+            lambda: mr.VelQuadraticForces(q, qd, Ml, Gl, Sl) + mr.GravityForces(q, g, Ml, Gl, Sl),
+        ),
+        (
+            "gravity g",
+            lambda: m.gravity_forces(q),
+            lambda: pin.computeGeneralizedGravity(pm, pd, q),
+            lambda: mr.GravityForces(q, g, Ml, Gl, Sl),
+        ),
+    ]
+    rows, res = [], {}
+    for name, ours, theirs, lib in cases:
+        a, b = per_call_us(ours), per_call_us(theirs)
+        c = per_call_us(lib, repeat=3)
+        rows.append([name, f"{a:.2f}", f"{b:.2f}", f"{c:.0f}", f"{a / b:.2f}", f"{c / a:,.0f}x"])
+        res[name] = {"ours_us": a, "pinocchio_us": b, "mr_us": c}
+    Q, QD, T = rng.uniform(-np.pi, np.pi, (batch, 6)), rng.normal(size=(batch, 6)), rng.normal(size=(batch, 6)) * 10
+    per_state = per_call_us(m.forward_dynamics, Q, QD, T) / batch
+    aba = res["forward dynamics"]["pinocchio_us"]
+    res["forward dynamics, batch"] = {"ours_us_per_state": per_state, "batch": batch}
+    rows.append(
+        [
+            f"forward dynamics, batch of {batch} (per state)",
+            f"{per_state:.3f}",
+            f"{aba:.2f} (one call)",
+            "-",
+            f"{per_state / aba:.2f}",
+            "-",
+        ]
+    )
+    bt = build_times()
+    res["build"] = bt
+    text = (
+        "UR5, one state per call unless stated (microseconds, best of 5):\n\n"
+        + table(["quantity", "mr-gym", "pinocchio", "Modern Robotics lib", "mr-gym / pinocchio", "lib / mr-gym"], rows)
+        + f"\n\nUR5 cold derive + compile (fresh cache, new process, `import` to model ready): {bt['cold']['seconds']:.1f} s; "
+        f"warm load from cache (new process, `import` to model ready): {bt['warm']['seconds']:.2f} s, "
+        f"{bt['warm']['first_call']:.2f} s including the first forward-dynamics call."
+    )
+    return text, res
+
+
+if __name__ == "__main__":
+    print(run()[0])

@@ -1,0 +1,99 @@
+"""The main job's default run: derive, compile and use the models of a planar 2R arm and the UR5.
+
+``python -m symbolic.demo`` (or ``make demo``) prints, for each robot, the
+symbolic forward kinematics and Jacobians, a numeric pose, an inverse
+kinematics solve, the Lagrangian dynamics and the speed of the compiled model.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import sympy as sp
+
+from . import compile_model, derive, fkin_space, ik_planar_2r, ikin, robots
+
+
+def _section(title):
+    print(f"\n{'=' * 78}\n{title}\n{'=' * 78}")
+
+
+def _timeit(fn, *args, repeat=20000):
+    fn(*args)
+    t0 = time.perf_counter()
+    for _ in range(repeat):
+        fn(*args)
+    return (time.perf_counter() - t0) / repeat * 1e6
+
+
+def planar_2r():
+    robot = robots.planar_2r(point_mass=True)
+    d = derive(robot)
+    _section("Planar 2R arm (the book's point-mass model, L1 = L2 = 1, m1 = m2 = 1, gravity -y)")
+    print("Forward kinematics T(theta) = e^[S1]th1 e^[S2]th2 M   (ch 4, PoE):")
+    sp.pprint(sp.simplify(d.T), use_unicode=True)
+    print("\nSpace Jacobian J_s(theta)   (ch 5):")
+    sp.pprint(sp.simplify(d.Js), use_unicode=True)
+    print("\nBody Jacobian J_b(theta) = Ad_{T_bs} J_s:")
+    sp.pprint(sp.simplify(d.Jb), use_unicode=True)
+    print("\nMass matrix M(theta) = sum_i J_i^T G_i J_i   (ch 8):")
+    sp.pprint(sp.simplify(d.M), use_unicode=True)
+    print("\nGravity torques g(theta) = dU/dtheta:")
+    sp.pprint(sp.simplify(d.g), use_unicode=True)
+    print("\nVelocity-product torques c = thetadot^T Gamma(theta) thetadot:")
+    sp.pprint(sp.simplify(d.c), use_unicode=True)
+
+    x, y = 1.2, 0.8
+    sols = ik_planar_2r(x, y, 1.0, 1.0)
+    print(f"\nAnalytic IK (law of cosines) for the tip at ({x}, {y}): both elbows")
+    for s in sols:
+        T = fkin_space(robot.M, robot.Slist, s)
+        print(f"  theta = {np.round(s, 6)}  ->  tip = {np.round(T[:2, 3], 12)}")
+
+
+def ur5():
+    robot = robots.ur5()
+    d = derive(robot)
+    _section("UR5 (Modern Robotics parameters)")
+    print("Symbolic space Jacobian, first three columns (ch 5, 4 digits shown):")
+    sp.pprint(sp.simplify(d.Js[:, :3]).evalf(4), use_unicode=True, num_columns=120)
+    q = np.array([0.3, -1.2, 1.4, -0.2, 1.1, 0.5])
+    T = fkin_space(robot.M, robot.Slist, q)
+    print(f"\nNumeric pose at theta = {q}:")
+    print(np.array2string(T, precision=5, suppress_small=True))
+    t0 = time.perf_counter()
+    res = ikin(robot.Slist, robot.M, T, seed=0)
+    dt = time.perf_counter() - t0
+    print(
+        f"\nRobust IK from a random initial guess: success={res.success}, {res.iterations} iterations, "
+        f"{res.restarts} restarts, {dt * 1e3:.1f} ms, |omega_b| = {res.error_omega:.1e}, |v_b| = {res.error_v:.1e}"
+    )
+    print(f"  theta = {np.round(res.theta, 6)}")
+    print(f"  pose error |T(theta) - T| = {np.abs(fkin_space(robot.M, robot.Slist, res.theta) - T).max():.1e}")
+
+    t0 = time.perf_counter()
+    m = compile_model(robot)
+    print(f"\nCompiled model ready in {time.perf_counter() - t0:.2f} s (cold: derive + numba once; then cached)")
+    qd = np.array([0.5, -0.3, 0.2, 0.1, -0.4, 0.3])
+    tau = np.array([10.0, 20.0, 5.0, 1.0, 0.5, 0.1])
+    print("M(theta) =")
+    print(np.array2string(m.mass_matrix(q), precision=4, suppress_small=True))
+    print(f"c(theta, thetadot) = {np.round(m.velocity_forces(q, qd), 5)}")
+    print(f"g(theta)           = {np.round(m.gravity_forces(q), 5)}")
+    print(f"forward dynamics   = {np.round(m.forward_dynamics(q, qd, tau), 5)}")
+    print(f"one forward-dynamics call: {_timeit(m.forward_dynamics, q, qd, tau):.2f} us")
+    B = 1024
+    rng = np.random.default_rng(0)
+    Q, QD, TAU = (rng.normal(size=(B, 6)) for _ in range(3))
+    per = _timeit(m.forward_dynamics, Q, QD, TAU, repeat=200) / B
+    print(f"a batch of {B}: {per:.3f} us per state")
+
+
+def main():
+    planar_2r()
+    ur5()
+
+
+if __name__ == "__main__":
+    main()

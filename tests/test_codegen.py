@@ -1,0 +1,129 @@
+"""The compiler: disk cache (cold, warm, concurrent, corrupt), pickling, shapes and errors."""
+
+from __future__ import annotations
+
+import copy
+import os
+import pickle
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import symbolic as S
+from symbolic import codegen, robots
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# A child process: compile planar_3r in $MR_GYM_CACHE and print a fingerprint of its numbers.
+CHILD = """
+import numpy as np, sys
+from symbolic import compile_model, robots
+m = compile_model(robots.planar_3r())
+rng = np.random.default_rng(0)
+q, qd, tau = rng.normal(size=(3, 3))
+out = np.concatenate([m.mass_matrix(q).ravel(), m.christoffel(q).ravel(), m.forward_dynamics(q, qd, tau)])
+sys.stdout.write(out.tobytes().hex())
+"""
+
+
+def _child(cache, *, wait=True):
+    env = dict(os.environ, MR_GYM_CACHE=str(cache), PYTHONPATH=str(ROOT))
+    p = subprocess.Popen(
+        [sys.executable, "-c", CHILD], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    if not wait:
+        return p
+    out, err = p.communicate(timeout=600)
+    assert p.returncode == 0, err
+    return out, err
+
+
+def test_cold_then_warm_give_identical_numbers(tmp_path):
+    cold, err_cold = _child(tmp_path)
+    assert "deriving planar_3r" in err_cold
+    warm, err_warm = _child(tmp_path)
+    assert "deriving" not in err_warm and "compiled in" not in err_warm  # nothing rebuilt
+    assert cold == warm
+    src = list(tmp_path.glob("mr_model_planar_3r_*.py"))
+    assert len(src) == 1 and src[0].read_text().startswith("# sha256: ")
+
+
+def test_concurrent_compiles_derive_once_and_all_succeed(tmp_path):
+    procs = [_child(tmp_path, wait=False) for _ in range(4)]
+    results = [(*p.communicate(timeout=600), p.returncode) for p in procs]
+    assert all(rc == 0 for _, _, rc in results), [e for _, e, _ in results]
+    assert len({out for out, _, _ in results}) == 1
+    assert sum("deriving planar_3r" in err for _, err, _ in results) == 1  # the others waited for it
+    assert len(list(tmp_path.glob("mr_model_*.py"))) == 1
+    assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_a_truncated_cache_file_is_rebuilt(tmp_path):
+    good, _ = _child(tmp_path)
+    src = next(tmp_path.glob("mr_model_planar_3r_*.py"))
+    text = src.read_text()
+    src.write_text(text[: len(text) // 2])  # a crash mid-write, a full disk...
+    again, err = _child(tmp_path)
+    assert "deriving planar_3r" in err
+    assert again == good
+    # a corrupt numba cache too
+    for f in (tmp_path / "__pycache__").glob("*.nbi"):
+        f.write_bytes(b"garbage")
+    third, _ = _child(tmp_path)
+    assert third == good
+
+
+def test_compiled_models_pickle_and_deepcopy(ur5_model):
+    q = np.linspace(-1, 1, 6)
+    for clone in (pickle.loads(pickle.dumps(ur5_model)), copy.deepcopy(ur5_model)):
+        assert isinstance(clone, S.CompiledModel)
+        np.testing.assert_array_equal(clone.mass_matrix(q), ur5_model.mass_matrix(q))
+    assert len(pickle.dumps(ur5_model)) < 20_000  # the robot's data, not the machine code
+
+
+def test_cache_key_follows_the_robot_and_cache_dir_is_configurable(tmp_path, monkeypatch):
+    a, b = robots.planar_2r(), robots.planar_2r(L1=1.1)
+    assert a.key() != b.key() and a.key() == robots.planar_2r().key()
+    monkeypatch.setenv("MR_GYM_CACHE", str(tmp_path))
+    assert codegen.cache_dir() == tmp_path
+    assert codegen.generated_source_path(a).parent == tmp_path
+
+
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (lambda m: m.mass_matrix(np.zeros(5)), r"q must have shape \(6,\) or \(B, 6\)"),
+        (lambda m: m.mass_matrix(np.zeros((2, 3, 6))), r"q must have shape"),
+        (lambda m: m.velocity_forces(np.zeros(6), np.zeros(5)), "qd must have the shape of q"),
+        (
+            lambda m: m.forward_dynamics(np.zeros((4, 6)), np.zeros((4, 6)), np.zeros((3, 6))),
+            "tau must have the shape of q",
+        ),
+        (lambda m: m.coriolis_matrix(np.zeros(6), np.zeros(3)), "qd must have the shape of q"),
+        (lambda m: m.step(np.zeros(6), np.zeros(6), np.zeros(6), dt=-1.0), "dt must be a positive"),
+        (lambda m: m.step(np.zeros(6), np.zeros(6), np.zeros(6), dt=0.01, method="verlet"), "method must be one of"),
+        (lambda m: m.step(np.zeros(6), np.zeros(6), np.zeros(6), dt=0.01, substeps=0), "substeps must be a positive"),
+    ],
+)
+def test_bad_shapes_raise_naming_the_argument(ur5_model, call, match):
+    with pytest.raises(ValueError, match=match):
+        call(ur5_model)
+
+
+def test_inputs_of_any_array_like_are_accepted(ur5_model):
+    q = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]
+    ref = ur5_model.forward_dynamics(np.array(q), np.zeros(6), np.zeros(6))
+    np.testing.assert_array_equal(ur5_model.forward_dynamics(q, [0] * 6, (0,) * 6), ref)
+    np.testing.assert_array_equal(ur5_model.forward_dynamics(np.array(q), np.zeros(6, dtype=int), np.zeros(6)), ref)
+    Q = np.tile(q, (3, 1))[:, ::1]
+    np.testing.assert_array_equal(
+        ur5_model.forward_dynamics(np.asfortranarray(Q), np.zeros((3, 6)), np.zeros((3, 6)))[1], ref
+    )
+
+
+def test_compile_model_rejects_non_robots():
+    with pytest.raises(ValueError, match="robot must be"):
+        S.compile_model("ur5")
