@@ -103,12 +103,9 @@ class _Printer:
         if kind == "Pow":
             b, x = e.args
             bs = self(b)
-            if x == 2:
-                return f"({bs}*{bs})"
-            if x == 3:
-                return f"({bs}*{bs}*{bs})"
-            if x == -1:
-                return f"(1.0/{bs})"
+            if type(x).__name__ in ("Integer", "NegativeOne") and 1 <= abs(int(x)) <= 8:
+                prod = "*".join([bs] * abs(int(x)))  # a few multiplications, not a call to pow()
+                return f"({prod})" if int(x) > 0 else f"(1.0/({prod}))"
             if x == se.Rational(1, 2):
                 return f"sqrt({bs})"
             return f"({bs}**{self(x)})"
@@ -603,12 +600,14 @@ class CompiledModel:
         """
         return self._run("forward_dynamics", (self.n,), q, qd, tau)
 
-    def step(self, q, qd, tau, dt: float, substeps: int = 1, method: str = "rk4"):
+    def step(self, q, qd, tau, dt: float, substeps: int = 1, method: str = "rk4", inplace: bool = False):
         """Integrate ``qdd = forward_dynamics(q, qd, tau)`` for ``dt`` seconds under constant ``tau``.
 
         ``method``: ``"rk4"`` (classical Runge-Kutta, 4th order) or ``"euler"``
         (semi-implicit: velocity first, then position; 1st order, one dynamics
-        evaluation per substep). Returns new ``(q, qd)``; the inputs are not modified.
+        evaluation per substep). Returns new ``(q, qd)``; with ``inplace=True``
+        the float64 C-contiguous arrays ``q`` and ``qd`` are advanced in place
+        (and returned), which simulators use to avoid copies.
         """
         if method not in _METHODS:
             raise ValueError(f"method must be one of {sorted(_METHODS)}; got {method!r}")
@@ -616,8 +615,13 @@ class CompiledModel:
             raise ValueError(f"dt must be a positive number; got {dt!r}")
         if int(substeps) != substeps or substeps < 1:
             raise ValueError(f"substeps must be a positive integer; got {substeps!r}")
-        q = np.array(q, dtype=np.float64, order="C")
-        qd = np.array(qd, dtype=np.float64, order="C")
+        if inplace:
+            for name, a in (("q", q), ("qd", qd)):
+                if not (isinstance(a, np.ndarray) and a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable):
+                    raise ValueError(f"{name} must be a writeable C-contiguous float64 array for inplace=True")
+        else:
+            q = np.array(q, dtype=np.float64, order="C")
+            qd = np.array(qd, dtype=np.float64, order="C")
         tau = np.ascontiguousarray(tau, dtype=np.float64)
         if q.shape != qd.shape or q.shape != tau.shape or q.shape[-1:] != (self.n,) or q.ndim > 2:
             raise ValueError(

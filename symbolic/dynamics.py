@@ -235,9 +235,9 @@ class Derivation:
         for Ji, G in zip(self._link_jacobians, self.robot.Glist, strict=True):
             GJ = SYMENGINE.mat(G, (6, 6), "G") * Ji
             Mm = Mm + Ji.T * GJ
-        # exact symmetry: compute the upper triangle once
-        tidy = se.expand if n <= 3 else (lambda e: e)
-        return _matrix(n, n, lambda i, j: tidy(Mm[min(i, j), max(i, j)]))
+        # exact symmetry: the upper triangle, mirrored. Not expanded: without trigonometric
+        # simplification an expansion only grows the expressions (sin^4 cos^4 ... for the 2R arm).
+        return _matrix(n, n, lambda i, j: Mm[min(i, j), max(i, j)])
 
     @cached_property
     def _U(self):

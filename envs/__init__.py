@@ -1,0 +1,49 @@
+"""mr-gym's Gymnasium environments, registered on import under the namespace ``mr``.
+
+``gymnasium.make("envs:mr/Reach2R-v0")`` works without importing this first;
+``gymnasium.make_vec("mr/ReachUR5-v0", num_envs=1024)`` builds the native
+batched environment.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+from .core import ArmEnv, ArmTask, ArmVectorEnv
+from .reach import GoalReachEnv, GoalReachVectorEnv, ReachEnv, ReachVectorEnv
+from .track import TorqueTrackEnv, TorqueTrackVectorEnv
+
+__all__ = [
+    "ENV_IDS",
+    "ArmEnv",
+    "ArmTask",
+    "ArmVectorEnv",
+    "GoalReachEnv",
+    "GoalReachVectorEnv",
+    "ReachEnv",
+    "ReachVectorEnv",
+    "TorqueTrackEnv",
+    "TorqueTrackVectorEnv",
+]
+
+#: id -> (single env class, vector env class, keyword arguments)
+_SPECS = {
+    "mr/Reach2R-v0": ("reach:ReachEnv", "reach:ReachVectorEnv", {"robot": "planar_2r"}),
+    "mr/Reach3R-v0": ("reach:ReachEnv", "reach:ReachVectorEnv", {"robot": "planar_3r"}),
+    "mr/ReachUR5-v0": ("reach:ReachEnv", "reach:ReachVectorEnv", {"robot": "ur5"}),
+    "mr/GoalReachUR5-v0": ("reach:GoalReachEnv", "reach:GoalReachVectorEnv", {"robot": "ur5"}),
+    "mr/TorqueTrack2R-v0": ("track:TorqueTrackEnv", "track:TorqueTrackVectorEnv", {"robot": "planar_2r"}),
+    "mr/TorqueTrackUR5-v0": ("track:TorqueTrackEnv", "track:TorqueTrackVectorEnv", {"robot": "ur5"}),
+}
+ENV_IDS = tuple(_SPECS)
+MAX_EPISODE_STEPS = 200
+
+for _id, (_single, _vector, _kwargs) in _SPECS.items():
+    if _id not in gym.registry:
+        gym.register(
+            id=_id,
+            entry_point=f"envs.{_single}",
+            vector_entry_point=f"envs.{_vector}",
+            max_episode_steps=MAX_EPISODE_STEPS,
+            kwargs=_kwargs,
+        )

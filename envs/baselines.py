@@ -1,0 +1,159 @@
+"""Model-based controllers that solve the tasks without learning, and an evaluation loop.
+
+- :class:`ResolvedRateReacher`: resolved-rate control (Modern Robotics ch 11):
+  the tip's desired velocity ``v = K_p (target - tip)`` mapped to joint speeds by
+  the damped pseudo-inverse of the tip Jacobian, then (torque control) tracked
+  by computed torque ``tau = M(q) K_v (qd_des - qd) + h(q, qd) + b qd``.
+- :class:`ComputedTorqueTracker`: ``tau = M(q)(qdd_d + K_p e + K_i int e + K_d e_dot) + h(q, qd) + b qd``
+  (ch 11, eq 11.35), ``h = c + g`` from the compiled model.
+- :class:`RandomPolicy`: uniform actions, the floor any learner must beat.
+
+``python -m envs.baselines`` evaluates all three on every registered env over
+100 seeded episodes and prints a table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import gymnasium as gym
+import numpy as np
+
+__all__ = ["ResolvedRateReacher", "ComputedTorqueTracker", "RandomPolicy", "baseline_for", "evaluate", "main"]
+
+
+def _to_action(task, tau):
+    """Torques to the env's scaled action (undoing the env's own gravity compensation)."""
+    if task.gravity_compensation:
+        tau = tau - task.model.gravity_forces(task.q[0])
+    return np.clip(tau / task.tau_limits, -1.0, 1.0).astype(np.float32)
+
+
+class ResolvedRateReacher:
+    """Resolved-rate reaching for :class:`envs.ReachEnv` / :class:`envs.GoalReachEnv` (either control mode)."""
+
+    def __init__(self, env, kp: float = 4.0, kv: float = 25.0, damping: float = 1e-3):
+        self.task = env.unwrapped.task
+        self.kp, self.kv, self.lam = kp, kv, damping
+
+    def __call__(self, obs=None):
+        t = self.task
+        q, qd = t.q[0], t.qd[0]
+        T = t.model.fk(q)
+        Jb = t.model.jacobian_body(q)
+        Jp = (T[:3, :3] @ Jb[3:])[t.dims]  # tip velocity in the space frame: R_sb v_b
+        err = t.target[0] - T[t.dims, 3]
+        v = self.kp * err
+        qd_des = Jp.T @ np.linalg.solve(Jp @ Jp.T + self.lam * np.eye(len(t.dims)), v)
+        scale = np.max(np.abs(qd_des) / (0.8 * t.qd_limits))
+        if scale > 1:
+            qd_des = qd_des / scale
+        if t.control == "velocity":
+            return np.clip(qd_des / t.qd_limits, -1, 1).astype(np.float32)
+        qdd = self.kv * (qd_des - qd)
+        tau = t.model.mass_matrix(q) @ qdd + t.model.bias_forces(q, qd) + t.damping * qd
+        return _to_action(t, tau)
+
+
+class ComputedTorqueTracker:
+    """Computed-torque PID tracking for :class:`envs.TorqueTrackEnv` (ch 11.4)."""
+
+    def __init__(self, env, kp: float = 100.0, ki: float = 10.0, kd: float = 20.0):
+        self.task = env.unwrapped.task
+        self.kp, self.ki, self.kd = kp, ki, kd
+        self.integral = np.zeros(self.task.n)
+        self._t = -1.0
+
+    def __call__(self, obs=None):
+        t = self.task
+        if t.t[0] <= self._t:  # a new episode
+            self.integral[:] = 0.0
+        self._t = t.t[0]
+        q, qd = t.q[0], t.qd[0]
+        q_ref, qd_ref, qdd_ref = (x[0] for x in t.reference())
+        e = np.mod(q_ref - q + np.pi, 2 * np.pi) - np.pi
+        ed = qd_ref - qd
+        self.integral += e * t.dt
+        qdd = qdd_ref + self.kp * e + self.ki * self.integral + self.kd * ed
+        tau = t.model.mass_matrix(q) @ qdd + t.model.bias_forces(q, qd) + t.damping * qd
+        return _to_action(t, tau)
+
+
+class RandomPolicy:
+    """Uniformly random actions (seeded)."""
+
+    def __init__(self, env, seed: int = 0):
+        self.space = env.action_space
+        self.space.seed(seed)
+
+    def __call__(self, obs=None):
+        return self.space.sample()
+
+
+def baseline_for(env):
+    """The model-based controller for this env's task."""
+    from .track import TrackTask
+
+    return ComputedTorqueTracker(env) if isinstance(env.unwrapped.task, TrackTask) else ResolvedRateReacher(env)
+
+
+def evaluate(env_id: str, policy_factory, episodes: int = 100, seed: int = 0, **env_kwargs) -> dict:
+    """Run ``episodes`` seeded episodes (seeds ``seed .. seed + episodes - 1``) of ``policy_factory(env)``.
+
+    Returns the success rate (``info["is_success"]`` at the episode's last step),
+    the mean and standard deviation of the return, and the mean final error
+    (distance or tracking error).
+    """
+    env = gym.make(env_id, **env_kwargs)
+    policy = policy_factory(env)
+    returns, successes, errors = [], [], []
+    for ep in range(episodes):
+        obs, info = env.reset(seed=seed + ep)
+        total, done = 0.0, False
+        while not done:
+            obs, r, term, trunc, info = env.step(policy(obs))
+            total += r
+            done = term or trunc
+        returns.append(total)
+        successes.append(bool(info["is_success"]))
+        errors.append(info.get("distance", info.get("tracking_error")))
+    env.close()
+    return {
+        "env": env_id,
+        "episodes": episodes,
+        "success_rate": float(np.mean(successes)),
+        "mean_return": float(np.mean(returns)),
+        "std_return": float(np.std(returns)),
+        "final_error": float(np.mean(errors)),
+    }
+
+
+def main(argv=None):
+    import envs
+
+    ap = argparse.ArgumentParser(description="Evaluate the model-based baselines and a random policy.")
+    ap.add_argument("--env", nargs="*", default=list(envs.ENV_IDS))
+    ap.add_argument("--episodes", type=int, default=100)
+    ap.add_argument("--json", help="also write the results here")
+    args = ap.parse_args(argv)
+    rows = []
+    print(f"| env | policy | success | mean return | final error |\n|---|---|---|---|---|")
+    for env_id in args.env:
+        for name, factory in (("model-based", baseline_for), ("random", RandomPolicy)):
+            res = evaluate(env_id, factory, episodes=args.episodes)
+            res["policy"] = name
+            rows.append(res)
+            print(
+                f"| {env_id} | {name} | {100 * res['success_rate']:.0f} % | "
+                f"{res['mean_return']:.1f} ± {res['std_return']:.1f} | {res['final_error']:.4f} |",
+                flush=True,
+            )
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(rows, fh, indent=2)
+    return rows
+
+
+if __name__ == "__main__":
+    main()

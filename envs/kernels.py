@@ -1,0 +1,176 @@
+"""Fused numba kernels that step a batch of arms and compute the tasks' observations and rewards.
+
+Each kernel is built around one compiled model's own kernels (``step_1``,
+``fk_1``, ``gravity_forces_1`` from :mod:`symbolic.codegen`), so a whole
+environment step stays in machine code. They are closures over those
+dispatchers, compiled once per process and robot (about half a second) and
+kept in :data:`_BUILT`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["physics_kernel", "reach_kernel", "track_kernel", "quintic"]
+
+_BUILT: dict = {}
+
+
+@njit(cache=True, nogil=True)
+def quintic(Tf, t):
+    """Quintic time scaling ``s = 10 tau^3 - 15 tau^4 + 6 tau^5``, ``tau = t / Tf`` in [0, 1], with
+    ``ds/dt`` and ``d2s/dt2`` (Modern Robotics ch 9, eq 9.9): ``(s, sd, sdd)``."""
+    if t <= 0.0:
+        return 0.0, 0.0, 0.0
+    if t >= Tf:
+        return 1.0, 0.0, 0.0
+    x = t / Tf
+    s = x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
+    sd = 30.0 * x * x * (1.0 - x) * (1.0 - x) / Tf
+    sdd = 60.0 * x * (1.0 - 3.0 * x + 2.0 * x * x) / (Tf * Tf)
+    return s, sd, sdd
+
+
+def physics_kernel(model):
+    """``physics(q, qd, a, tau_lim, qd_lim, damping, wrap, dt, substeps, method, velocity, gravity_comp, unstable)``.
+
+    In place, for each arm ``b``: clip ``a[b]`` to [-1, 1]; torque control integrates
+    ``tau = a tau_lim (+ g(q)) - damping qd`` with the model's ``step_1``; velocity
+    control sets ``qd = a qd_lim`` and ``q += dt qd``. Speeds are limited to ``qd_lim``,
+    a state that left the finite numbers is restored and flagged in ``unstable``,
+    revolute angles (``wrap``) are wrapped into [-pi, pi). Returns the count of
+    non-finite actions, having changed nothing if it is not zero (the caller raises).
+    """
+    key = ("physics", str(model.source_path))
+    if key in _BUILT:
+        return _BUILT[key]
+    step1 = model._fn("step_1")
+    grav1 = model._fn("gravity_forces_1")
+
+    @njit(nogil=True)
+    def physics(q, qd, a, tau_lim, qd_lim, damping, wrap, dt, substeps, method, velocity, gravity_comp, unstable):
+        B, n = q.shape
+        bad_actions = 0
+        for b in range(B):  # check everything before changing anything
+            for j in range(n):
+                if not math.isfinite(a[b, j]):
+                    bad_actions += 1
+        if bad_actions:
+            return bad_actions
+        tau = np.empty(n)
+        g = np.zeros(n)
+        q0 = np.empty(n)
+        qd0 = np.empty(n)
+        for b in range(B):
+            for j in range(n):
+                a[b, j] = min(1.0, max(-1.0, a[b, j]))
+                q0[j] = q[b, j]
+                qd0[j] = qd[b, j]
+            if velocity:
+                for j in range(n):
+                    qd[b, j] = a[b, j] * qd_lim[j]
+                    q[b, j] += dt * qd[b, j]
+            else:
+                if gravity_comp:
+                    grav1(q[b], g)
+                for j in range(n):
+                    tau[j] = a[b, j] * tau_lim[j] + g[j] - damping[j] * qd[b, j]
+                step1(q[b], qd[b], tau, dt, substeps, method)
+            finite = True
+            for j in range(n):
+                qd[b, j] = min(qd_lim[j], max(-qd_lim[j], qd[b, j]))
+                finite = finite and math.isfinite(q[b, j]) and math.isfinite(qd[b, j])
+            unstable[b] = not finite
+            for j in range(n):
+                if not finite:
+                    q[b, j] = q0[j]
+                    qd[b, j] = qd0[j]
+                if wrap[j]:
+                    q[b, j] = (q[b, j] + math.pi) % (2.0 * math.pi) - math.pi
+        return bad_actions
+
+    _BUILT[key] = physics
+    return physics
+
+
+def reach_kernel(model, dims):
+    """``reach(q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, obs, out)``: observations
+    ``[cos q, sin q, qd / qd_lim, tip, target, target - tip]`` (float32) and per arm
+    ``out[b] = (reward, distance, reward_dist, reward_ctrl, success)``."""
+    dims = tuple(int(d) for d in dims)
+    key = ("reach", str(model.source_path), dims)
+    if key in _BUILT:
+        return _BUILT[key]
+    fk1 = model._fn("fk_1")
+    dim_arr = np.array(dims, dtype=np.int64)
+    k = len(dims)
+
+    @njit(nogil=True)
+    def reach(q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, obs, out):
+        B, n = q.shape
+        T = np.empty((4, 4))
+        for b in range(B):
+            fk1(q[b], T)
+            for j in range(n):
+                obs[b, j] = math.cos(q[b, j])
+                obs[b, n + j] = math.sin(q[b, j])
+                obs[b, 2 * n + j] = qd[b, j] / qd_lim[j]
+            d2 = 0.0
+            for i in range(k):
+                p = T[dim_arr[i], 3]
+                e = target[b, i] - p
+                d2 += e * e
+                obs[b, 3 * n + i] = p
+                obs[b, 3 * n + k + i] = target[b, i]
+                obs[b, 3 * n + 2 * k + i] = e
+            a2 = 0.0
+            for j in range(n):
+                a2 += a[b, j] * a[b, j]
+            dist = math.sqrt(d2)
+            out[b, 0] = -weight * dist - ctrl_cost * a2
+            out[b, 1] = dist
+            out[b, 2] = -weight * dist
+            out[b, 3] = -ctrl_cost * a2
+            out[b, 4] = 1.0 if dist < threshold else 0.0
+
+    _BUILT[key] = reach
+    return reach
+
+
+@njit(cache=True, nogil=True)
+def track(q, qd, a, t, q_start, q_goal, hold, duration, qd_lim, episode_seconds, weight, ctrl_cost, threshold, obs, out):
+    """Tracking observations ``[cos q, sin q, qd / qd_lim, e, (qd_ref - qd) / (2 qd_lim), phase]`` with
+    ``e = q_ref - q`` wrapped to [-pi, pi), and ``out[b] = (reward, max |e|, reward_track, reward_ctrl, success)``."""
+    B, n = q.shape
+    for b in range(B):
+        s, sd, _ = quintic(duration, t[b] - hold)
+        e2 = 0.0
+        emax = 0.0
+        a2 = 0.0
+        for j in range(n):
+            dq = q_goal[b, j] - q_start[b, j]
+            e = (q_start[b, j] + s * dq - q[b, j] + math.pi) % (2.0 * math.pi) - math.pi
+            ed = (sd * dq - qd[b, j]) / (2.0 * qd_lim[j])
+            obs[b, j] = math.cos(q[b, j])
+            obs[b, n + j] = math.sin(q[b, j])
+            obs[b, 2 * n + j] = qd[b, j] / qd_lim[j]
+            obs[b, 3 * n + j] = e
+            obs[b, 4 * n + j] = min(1.0, max(-1.0, ed))
+            e2 += e * e
+            emax = max(emax, abs(e))
+            a2 += a[b, j] * a[b, j]
+        obs[b, 5 * n] = min(1.0, max(0.0, t[b] / episode_seconds))
+        r_track = -weight * math.sqrt(e2)
+        out[b, 0] = r_track - ctrl_cost * a2
+        out[b, 1] = emax
+        out[b, 2] = r_track
+        out[b, 3] = -ctrl_cost * a2
+        out[b, 4] = 1.0 if emax < threshold else 0.0
+
+
+def track_kernel(model):
+    """The tracking kernel (it needs nothing robot-specific: compiled once and cached on disk)."""
+    return track

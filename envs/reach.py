@@ -1,0 +1,226 @@
+"""Reaching: bring the end-effector to a target sampled in the reachable workspace."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+
+from . import kernels
+from .core import ArmEnv, ArmTask, ArmVectorEnv
+
+__all__ = ["ReachTask", "GoalReachTask", "ReachEnv", "ReachVectorEnv", "GoalReachEnv", "GoalReachVectorEnv", "HOME"]
+
+#: Nominal start poses (targets and starts are sampled around them for the UR5; planar arms use all angles).
+HOME = {"ur5": np.array([0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0])}
+
+
+class ReachTask(ArmTask):
+    """Targets come from forward kinematics of random joint vectors, so every one is reachable."""
+
+    name = "reach"
+    info_keys = ("distance", "reward_dist", "reward_ctrl")
+
+    def __init__(self, num=1, robot="planar_2r", *, distance_weight=1.0, success_threshold=0.05, **kwargs):
+        super().__init__(num, robot, **kwargs)
+        self.distance_weight = float(distance_weight)
+        self.success_threshold = float(success_threshold)
+        r = self.robot
+        if r.planar:  # the links' lengths
+            self.reach = float(r.M[0, 3])
+        else:  # the farthest tip position over many configurations, with a margin
+            qs = np.random.default_rng(0).uniform(r.q_limits[:, 0], r.q_limits[:, 1], (4096, r.n))
+            self.reach = 1.2 * float(np.linalg.norm(self.model.fk(qs)[:, :3, 3], axis=1).max())
+        self.dims = [0, 1] if r.planar else [0, 1, 2]
+        self.home = HOME.get(r.name)
+        self.target = np.zeros((self.num, len(self.dims)))
+        self.single_observation_space = self._space()
+        self._alloc_obs(3 * self.n + 3 * len(self.dims))
+        self._kernel = kernels.reach_kernel(self.model, self.dims)
+
+    def _space(self):
+        n, k, R = self.n, len(self.dims), self.reach
+        lo = np.concatenate([-np.ones(3 * n), -R * np.ones(2 * k), -2 * R * np.ones(k)]).astype(np.float32)
+        return gym.spaces.Box(lo, -lo, dtype=np.float32)
+
+    # ----- sampling
+    def _random_q(self, rng, spread):
+        if self.home is None:
+            return rng.uniform(-math.pi, math.pi, self.n)
+        return self.home + rng.uniform(-spread, spread, self.n)
+
+    def _good_target(self, p):
+        """Keep targets away from the base (a singular, folded arm) and, for the UR5, above the floor."""
+        R = self.reach
+        rho = np.linalg.norm(p[:2])
+        if self.robot.planar:
+            return 0.2 * R <= rho <= 0.95 * R
+        return rho >= 0.2 and p[2] >= 0.05
+
+    def _sample(self, i, rng, options):
+        options = options or {}
+        for _ in range(1000):
+            qt = self._random_q(rng, 1.2)
+            p = self.model.fk(qt)[:3, 3]
+            if self._good_target(p):
+                break
+        self.q[i] = self._random_q(rng, 0.3)
+        self.qd[i] = 0.0
+        self.target[i] = p[self.dims]
+        if "target" in options:
+            self.target[i] = np.asarray(options["target"], float)[: len(self.dims)]
+        if "q" in options:
+            self.q[i] = np.asarray(options["q"], float)
+        if "qd" in options:
+            self.qd[i] = np.asarray(options["qd"], float)
+
+    # ----- observation and reward
+    def ee(self):
+        return self.ee_position()[:, self.dims]
+
+    def _compute(self):
+        self._kernel(
+            self.q, self.qd, self.a, self.target, self.qd_limits, self.distance_weight, self.ctrl_cost,
+            self.success_threshold, self.obs, self.out,
+        )  # fmt: skip
+
+    def render_targets(self, i):
+        t = np.zeros(3)
+        t[self.dims] = self.target[i]
+        return {"target": t}
+
+
+class GoalReachTask(ReachTask):
+    """The reaching task as ``observation / achieved_goal / desired_goal`` for hindsight experience replay."""
+
+    name = "goal_reach"
+
+    def __init__(self, num=1, robot="ur5", *, reward_type="sparse", **kwargs):
+        if reward_type not in ("sparse", "dense"):
+            raise ValueError(f"reward_type must be 'sparse' or 'dense'; got {reward_type!r}")
+        self.reward_type = reward_type
+        super().__init__(num, robot, **kwargs)
+
+    def _space(self):
+        n, k, R = self.n, len(self.dims), self.reach
+        lo = np.concatenate([-np.ones(3 * n), -R * np.ones(k)]).astype(np.float32)
+        goal = gym.spaces.Box(-R, R, (k,), np.float32)
+        return gym.spaces.Dict(
+            {"observation": gym.spaces.Box(lo, -lo, dtype=np.float32), "achieved_goal": goal, "desired_goal": goal}
+        )
+
+    def observe(self):
+        n, k = self.n, len(self.dims)
+        flat = self.obs
+        return {
+            "observation": flat[:, : 3 * n + k].copy(),
+            "achieved_goal": flat[:, 3 * n : 3 * n + k].copy(),
+            "desired_goal": flat[:, 3 * n + k : 3 * n + 2 * k].copy(),
+        }
+
+    def compute_reward(self, achieved_goal, desired_goal, info=None):
+        """Vectorised over any leading batch shape, as SB3's ``HerReplayBuffer`` calls it."""
+        d = np.linalg.norm(np.asarray(achieved_goal, float) - np.asarray(desired_goal, float), axis=-1)
+        if self.reward_type == "sparse":
+            return -(d >= self.success_threshold).astype(np.float64)
+        return -self.distance_weight * d
+
+    def _compute(self):
+        super()._compute()
+        n, k = self.n, len(self.dims)
+        self.out[:, 0] = self.compute_reward(self.obs[:, 3 * n : 3 * n + k], self.target) + self.out[:, 3]
+
+
+_DOC_COMMON = """
+    ## Action Space
+    ``Box(-1, 1, (n,), float32)``: joint torques as fractions of the robot's
+    ``tau_limits`` (``control="torque"``, the default; with
+    ``gravity_compensation=True`` the env adds ``g(q)``), or joint speeds as
+    fractions of ``qd_limits`` (``control="velocity"``, kinematic).
+
+    ## Starting State
+    Planar arms: joint angles uniform in ``[-pi, pi)``, at rest. UR5: a nominal
+    elbow-up pose plus uniform noise of +-0.3 rad. The target is the tip of a
+    random configuration (planar: 20-95 % of the reach; UR5: 0.2 m or more
+    from the base axis and 5 cm or more above the floor), so it is reachable.
+    ``reset(options={"target": xyz, "q": ..., "qd": ...})`` fixes any of them.
+
+    ## Episode End
+    Truncation after ``max_episode_steps`` (200 = 4 s). Termination only if the
+    integration became unstable (``info["reason"]`` says so; the state is kept finite).
+
+    ## Arguments
+    ``robot`` (a name or a ``symbolic.robots.Robot``), ``control``,
+    ``gravity_compensation``, ``dt`` and ``substeps`` (defaults per robot in
+    ``envs.core.DEFAULTS``), ``integrator`` (``"euler"`` semi-implicit or
+    ``"rk4"``), ``damping``, ``distance_weight``, ``ctrl_cost``,
+    ``success_threshold`` (metres, 0.05), ``render_mode``.
+
+    ## Version History
+    * v0: initial release.
+"""
+
+
+class ReachEnv(ArmEnv):
+    __doc__ = (
+        """Reach a target with the end-effector of a robot arm driven by joint torques.
+
+    ## Description
+    The arm's dynamics are the compiled Lagrangian / Newton-Euler model of
+    :mod:`symbolic`; the env integrates them. The agent must bring the tip to a
+    target point in the workspace and keep it there.
+
+    ## Observation Space
+    ``Box(float32)`` of ``cos q`` (n), ``sin q`` (n), ``qd / qd_limits`` (n, in
+    [-1, 1] by the speed limiter), the tip position, the target and
+    ``target - tip`` (2 values each for planar arms, 3 for the UR5), bounded by
+    the arm's reach.
+
+    ## Rewards
+    ``-distance_weight * |target - tip| - ctrl_cost * |action|^2`` each step.
+    ``info`` has ``distance``, ``reward_dist``, ``reward_ctrl`` and
+    ``is_success`` (distance below ``success_threshold``).
+"""
+        + _DOC_COMMON
+    )
+    task_class = ReachTask
+
+
+class ReachVectorEnv(ArmVectorEnv):
+    """The native batched form of :class:`ReachEnv` (``gymnasium.make_vec`` uses it)."""
+
+    task_class = ReachTask
+
+
+class GoalReachEnv(ArmEnv):
+    __doc__ = (
+        """The reaching task in goal-conditioned form, for hindsight experience replay (SB3's ``HerReplayBuffer``).
+
+    ## Description
+    As :class:`ReachEnv`, with a ``Dict`` observation and a vectorised
+    ``compute_reward(achieved_goal, desired_goal, info)``.
+
+    ## Observation Space
+    ``Dict(observation=Box(cos q, sin q, qd / qd_limits, tip), achieved_goal=Box(tip), desired_goal=Box(target))``.
+
+    ## Rewards
+    ``reward_type="sparse"`` (default): ``-1`` until the tip is within
+    ``success_threshold`` of the goal, then ``0``; ``"dense"``: ``-distance``.
+    Minus ``ctrl_cost * |action|^2`` in the env's own reward.
+"""
+        + _DOC_COMMON
+    )
+    task_class = GoalReachTask
+
+    def compute_reward(self, achieved_goal, desired_goal, info=None):
+        return self.task.compute_reward(achieved_goal, desired_goal, info)
+
+
+class GoalReachVectorEnv(ArmVectorEnv):
+    """The native batched form of :class:`GoalReachEnv`."""
+
+    task_class = GoalReachTask
+
+    def compute_reward(self, achieved_goal, desired_goal, info=None):
+        return self.task.compute_reward(achieved_goal, desired_goal, info)

@@ -1,0 +1,123 @@
+"""Headless rendering of an arm with Pillow: no display, no OpenGL, about a millisecond a frame.
+
+Planar arms are drawn in their plane; spatial arms in an orthographic view from
+``azimuth`` / ``elevation`` with the floor grid. The skeleton joins the joint
+axes (each drawn at the point nearest the previous one) and the end-effector.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from PIL import Image, ImageDraw
+
+from symbolic import matrix_exp6, vec_to_se3
+from symbolic.robots import Robot
+
+__all__ = ["Renderer", "skeleton"]
+
+
+def _home_points(robot: Robot) -> np.ndarray:
+    """A point on each joint axis (nearest the previous point), then the end-effector, at home: ``(n + 1, 3)``."""
+    prev = np.zeros(3)
+    pts = []
+    for i in range(robot.n):
+        w, v = robot.Slist[:3, i], robot.Slist[3:, i]
+        if np.linalg.norm(w) < 0.5:  # prismatic: its motion starts where the chain is
+            pts.append(prev.copy())
+            continue
+        q = np.cross(w, v)  # the axis point nearest the origin
+        prev = q + ((prev - q) @ w) * w
+        pts.append(prev.copy())
+    pts.append(robot.M[:3, 3].copy())
+    return np.array(pts)
+
+
+def skeleton(robot: Robot, q, home=None) -> np.ndarray:
+    """The skeleton points at configuration ``q``: the base, each joint axis point, the end-effector."""
+    home = _home_points(robot) if home is None else home
+    T = np.eye(4)
+    out = [np.zeros(3)]
+    for i in range(robot.n):
+        out.append(T[:3, :3] @ home[i] + T[:3, 3])
+        T = T @ matrix_exp6(vec_to_se3(robot.Slist[:, i] * q[i]))
+    out.append(T[:3, :3] @ home[-1] + T[:3, 3])
+    return np.array(out)
+
+
+class Renderer:
+    """Draws frames of one arm as ``uint8`` arrays of shape ``(size, size, 3)``."""
+
+    def __init__(self, robot: Robot, size: int = 400, azimuth: float = 40.0, elevation: float = 25.0):
+        self.robot = robot
+        self.size = int(size)
+        self.home = _home_points(robot)
+        reach = float(np.linalg.norm(np.diff(np.vstack([np.zeros(3), self.home]), axis=0), axis=1).sum())
+        self.scale = 0.45 * self.size / max(reach, 1e-6)
+        az, el = math.radians(azimuth), math.radians(elevation)
+        if robot.planar:
+            self.right, self.up = np.array([1.0, 0, 0]), np.array([0, 1.0, 0])
+        else:
+            self.right = np.array([-math.sin(az), math.cos(az), 0.0])
+            self.up = np.array([-math.sin(el) * math.cos(az), -math.sin(el) * math.sin(az), math.cos(el)])
+        self.center = np.array([0.0, 0.0, 0.0 if robot.planar else 0.35 * reach])
+        self._fig = None
+
+    def _px(self, p):
+        p = np.asarray(p, float) - self.center
+        return (self.size / 2 + self.scale * (p @ self.right), self.size / 2 - self.scale * (p @ self.up))
+
+    def draw(self, q, extras=None) -> np.ndarray:
+        extras = extras or {}
+        img = Image.new("RGB", (self.size, self.size), (250, 250, 247))
+        d = ImageDraw.Draw(img)
+        if not self.robot.planar:  # the floor
+            g = np.linspace(-1.0, 1.0, 9)
+            for x in g:
+                d.line([self._px([x, -1, 0]), self._px([x, 1, 0])], fill=(225, 225, 220), width=1)
+                d.line([self._px([-1, x, 0]), self._px([1, x, 0])], fill=(225, 225, 220), width=1)
+        else:
+            c = self._px([0, 0, 0])
+            d.line([(0, c[1]), (self.size, c[1])], fill=(230, 230, 225))
+            d.line([(c[0], 0), (c[0], self.size)], fill=(230, 230, 225))
+        if "reference" in extras:  # a ghost of the reference configuration
+            self._arm(d, skeleton(self.robot, extras["reference"], self.home), (200, 200, 210), (200, 200, 210), 5)
+        pts = skeleton(self.robot, q, self.home)
+        self._arm(d, pts, (40, 90, 160), (25, 40, 70), 7)
+        e = self._px(pts[-1])
+        d.ellipse([e[0] - 5, e[1] - 5, e[0] + 5, e[1] + 5], fill=(40, 170, 80))
+        if "target" in extras:
+            t = self._px(extras["target"])
+            d.ellipse([t[0] - 7, t[1] - 7, t[0] + 7, t[1] + 7], outline=(210, 50, 40), width=3)
+        return np.asarray(img, dtype=np.uint8)
+
+    def _arm(self, d, pts, link, joint, width):
+        px = [self._px(p) for p in pts]
+        d.line(px, fill=link, width=width, joint="curve")
+        for x, y in px[:-1]:
+            r = width * 0.8
+            d.ellipse([x - r, y - r, x + r, y + r], fill=joint)
+
+    def show(self, frame, fps=50):
+        """``render_mode="human"``: a matplotlib window, updated in place."""
+        try:
+            import matplotlib.pyplot as plt
+        except ImportError as exc:  # pragma: no cover - depends on the install
+            raise RuntimeError("render_mode='human' needs matplotlib (pip install 'mr-gym[notebooks]')") from exc
+        if self._fig is None:
+            plt.ion()
+            self._fig, ax = plt.subplots(figsize=(5, 5))
+            ax.axis("off")
+            self._im = ax.imshow(frame)
+        else:
+            self._im.set_data(frame)
+        self._fig.canvas.draw_idle()
+        plt.pause(1.0 / fps)
+
+    def close(self):
+        if self._fig is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._fig)
+            self._fig = None

@@ -1,0 +1,126 @@
+"""Torque control: track a reference joint trajectory with joint torques."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+
+from . import kernels
+from .core import ArmEnv, ArmTask, ArmVectorEnv
+from .reach import HOME
+from .trajectories import point_to_point
+
+__all__ = ["TrackTask", "TorqueTrackEnv", "TorqueTrackVectorEnv"]
+
+
+class TrackTask(ArmTask):
+    """Hold ``q_start`` for ``hold`` seconds, move to ``q_goal`` along a quintic in ``duration`` seconds, hold."""
+
+    name = "track"
+    info_keys = ("tracking_error", "reward_track", "reward_ctrl")
+
+    def __init__(
+        self,
+        num=1,
+        robot="planar_2r",
+        *,
+        hold=0.5,
+        duration=2.0,
+        max_move=1.0,
+        tracking_weight=1.0,
+        success_threshold=0.05,
+        episode_seconds=4.0,
+        **kwargs,
+    ):
+        kwargs.setdefault("ctrl_cost", 1e-3)
+        super().__init__(num, robot, **kwargs)
+        if kwargs.get("control", "torque") != "torque":
+            raise ValueError("the tracking task is torque control: control must be 'torque'")
+        self.hold, self.duration, self.max_move = float(hold), float(duration), float(max_move)
+        self.tracking_weight = float(tracking_weight)
+        self.success_threshold = float(success_threshold)
+        self.episode_seconds = float(episode_seconds)
+        self.home = HOME.get(self.robot.name)
+        self.q_start = np.zeros((self.num, self.n))
+        self.q_goal = np.zeros((self.num, self.n))
+        n = self.n
+        lo = np.concatenate([-np.ones(3 * n), -math.pi * np.ones(n), -np.ones(n), [0.0]]).astype(np.float32)
+        hi = np.concatenate([np.ones(3 * n), math.pi * np.ones(n), np.ones(n), [1.0]]).astype(np.float32)
+        self.single_observation_space = gym.spaces.Box(lo, hi, dtype=np.float32)
+        self._alloc_obs(5 * n + 1)
+        self._kernel = kernels.track_kernel(self.model)
+
+    def _sample(self, i, rng, options):
+        options = options or {}
+        if self.home is None:
+            qa = rng.uniform(-math.pi, math.pi, self.n)
+        else:
+            qa = self.home + rng.uniform(-0.5, 0.5, self.n)
+        qb = qa + rng.uniform(-self.max_move, self.max_move, self.n)
+        self.q_start[i] = np.asarray(options.get("q_start", qa), float)
+        self.q_goal[i] = np.asarray(options.get("q_goal", qb), float)
+        self.q[i] = self.q_start[i]
+        self.qd[i] = 0.0
+
+    def reference(self, t=None):
+        """``(q_ref, qd_ref, qdd_ref)`` at the tasks' times (or ``t``), each ``(B, n)``."""
+        return point_to_point(self.q_start, self.q_goal, self.t if t is None else t, self.hold, self.duration)
+
+    def _compute(self):
+        self._kernel(
+            self.q, self.qd, self.a, self.t, self.q_start, self.q_goal, self.hold, self.duration, self.qd_limits,
+            self.episode_seconds, self.tracking_weight, self.ctrl_cost, self.success_threshold, self.obs, self.out,
+        )  # fmt: skip
+
+    def render_targets(self, i):
+        return {"reference": self.reference()[0][i]}
+
+
+class TorqueTrackEnv(ArmEnv):
+    """Track a reference joint trajectory with joint torques, under gravity.
+
+    ## Description
+    A quintic point-to-point motion (Modern Robotics ch 9): hold the start for
+    ``hold`` = 0.5 s, move to a goal up to ``max_move`` = 1 rad away per joint in
+    ``duration`` = 2 s, hold it to the end. The arm starts on the reference, at
+    rest. The model-based reference is computed-torque control (``envs.baselines``).
+
+    ## Action Space
+    ``Box(-1, 1, (n,), float32)``: joint torques as fractions of ``tau_limits``
+    (``gravity_compensation=True`` adds ``g(q)``).
+
+    ## Observation Space
+    ``Box(float32)``: ``cos q``, ``sin q``, ``qd / qd_limits``, the tracking
+    error ``q_ref - q`` wrapped to ``[-pi, pi]``, the velocity error
+    ``(qd_ref - qd) / (2 qd_limits)``, and the episode phase ``t / 4 s``.
+
+    ## Rewards
+    ``-tracking_weight * |q_ref - q| - ctrl_cost * |action|^2``. ``info`` has
+    ``tracking_error`` (the largest joint error, rad), ``reward_track``,
+    ``reward_ctrl`` and ``is_success`` (``tracking_error < success_threshold`` = 0.05 rad).
+
+    ## Starting State
+    Planar arms: start angles uniform in ``[-pi, pi)``; UR5: the nominal pose
+    +- 0.5 rad. ``reset(options={"q_start": ..., "q_goal": ...})`` fixes them.
+
+    ## Episode End
+    Truncation after 200 steps (4 s); termination only if the integration became unstable.
+
+    ## Arguments
+    ``robot``, ``gravity_compensation``, ``dt``, ``substeps``, ``integrator``, ``damping``,
+    ``hold``, ``duration``, ``max_move``, ``tracking_weight``, ``ctrl_cost``,
+    ``success_threshold``, ``render_mode``.
+
+    ## Version History
+    * v0: initial release.
+    """
+
+    task_class = TrackTask
+
+
+class TorqueTrackVectorEnv(ArmVectorEnv):
+    """The native batched form of :class:`TorqueTrackEnv`."""
+
+    task_class = TrackTask
