@@ -20,7 +20,7 @@ import json
 import gymnasium as gym
 import numpy as np
 
-__all__ = ["ResolvedRateReacher", "ComputedTorqueTracker", "RandomPolicy", "baseline_for", "evaluate", "main"]
+__all__ = ["ComputedTorqueTracker", "RandomPolicy", "ResolvedRateReacher", "baseline_for", "evaluate", "main"]
 
 
 def _to_action(task, tau):
@@ -138,7 +138,7 @@ def main(argv=None):
     ap.add_argument("--json", help="also write the results here")
     args = ap.parse_args(argv)
     rows = []
-    print(f"| env | policy | success | mean return | final error |\n|---|---|---|---|---|")
+    print("| env | policy | success | mean return | final error |\n|---|---|---|---|---|")
     for env_id in args.env:
         for name, factory in (("model-based", baseline_for), ("random", RandomPolicy)):
             res = evaluate(env_id, factory, episodes=args.episodes)

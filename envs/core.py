@@ -33,11 +33,11 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from symbolic import compile_model, robots
-
-from . import kernels
 from symbolic.robots import Robot
 
-__all__ = ["ArmTask", "ArmEnv", "ArmVectorEnv", "resolve_robot", "DEFAULTS"]
+from . import kernels
+
+__all__ = ["DEFAULTS", "ArmEnv", "ArmTask", "ArmVectorEnv", "resolve_robot"]
 
 #: Per-robot physics defaults: control step, substeps, joint damping (N m s/rad).
 DEFAULTS = {
@@ -142,7 +142,9 @@ class ArmTask:
         a = np.asarray(action, dtype=np.float64)
         if a.shape != self.a.shape:
             if not (self.num == 1 and a.shape == (self.n,)):
-                raise ValueError(f"action must have shape {(self.n,) if self.num == 1 else self.a.shape}; got {a.shape}")
+                raise ValueError(
+                    f"action must have shape {(self.n,) if self.num == 1 else self.a.shape}; got {a.shape}"
+                )
         self.a[...] = a
         bad = self._physics(
             self.q, self.qd, self.a, self.tau_limits, self.qd_limits, self.damping, self.wrap, self.dt,
@@ -262,7 +264,9 @@ class ArmVectorEnv(VectorEnv):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50, "autoreset_mode": AutoresetMode.NEXT_STEP}
     task_class: type[ArmTask] = ArmTask
 
-    def __init__(self, num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None, **kwargs):
+    def __init__(
+        self, num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None, **kwargs
+    ):
         self.task = self.task_class(num=num_envs, **kwargs)
         self.num_envs = self.task.num
         self.max_episode_steps = max_episode_steps

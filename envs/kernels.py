@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["physics_kernel", "reach_kernel", "track_kernel", "quintic"]
+__all__ = ["physics_kernel", "quintic", "reach_kernel", "track_kernel"]
 
 _BUILT: dict = {}
 
@@ -38,7 +38,7 @@ def physics_kernel(model):
     """``physics(q, qd, a, tau_lim, qd_lim, damping, wrap, dt, substeps, method, velocity, gravity_comp, unstable)``.
 
     In place, for each arm ``b``: clip ``a[b]`` to [-1, 1]; torque control integrates
-    ``tau = a tau_lim (+ g(q)) - damping qd`` with the model's ``step_1``; velocity
+    ``tau = a tau_lim (+ g(q)) - damping qd``, re-evaluated every substep, with the model's ``step_1``; velocity
     control sets ``qd = a qd_lim`` and ``q += dt qd``. Speeds are limited to ``qd_lim``,
     a state that left the finite numbers is restored and flagged in ``unstable``,
     revolute angles (``wrap``) are wrapped into [-pi, pi). Returns the count of
@@ -73,12 +73,14 @@ def physics_kernel(model):
                 for j in range(n):
                     qd[b, j] = a[b, j] * qd_lim[j]
                     q[b, j] += dt * qd[b, j]
-            else:
-                if gravity_comp:
-                    grav1(q[b], g)
-                for j in range(n):
-                    tau[j] = a[b, j] * tau_lim[j] + g[j] - damping[j] * qd[b, j]
-                step1(q[b], qd[b], tau, dt, substeps, method)
+            else:  # damping (and compensation) re-evaluated every substep: they are physics, not the controller
+                h = dt / substeps
+                for _ in range(substeps):
+                    if gravity_comp:
+                        grav1(q[b], g)
+                    for j in range(n):
+                        tau[j] = a[b, j] * tau_lim[j] + g[j] - damping[j] * qd[b, j]
+                    step1(q[b], qd[b], tau, h, 1, method)
             finite = True
             for j in range(n):
                 qd[b, j] = min(qd_lim[j], max(-qd_lim[j], qd[b, j]))
@@ -141,7 +143,9 @@ def reach_kernel(model, dims):
 
 
 @njit(cache=True, nogil=True)
-def track(q, qd, a, t, q_start, q_goal, hold, duration, qd_lim, episode_seconds, weight, ctrl_cost, threshold, obs, out):
+def track(
+    q, qd, a, t, q_start, q_goal, hold, duration, qd_lim, episode_seconds, weight, ctrl_cost, threshold, obs, out
+):
     """Tracking observations ``[cos q, sin q, qd / qd_lim, e, (qd_ref - qd) / (2 qd_lim), phase]`` with
     ``e = q_ref - q`` wrapped to [-pi, pi), and ``out[b] = (reward, max |e|, reward_track, reward_ctrl, success)``."""
     B, n = q.shape

@@ -10,7 +10,7 @@ import numpy as np
 from . import kernels
 from .core import ArmEnv, ArmTask, ArmVectorEnv
 
-__all__ = ["ReachTask", "GoalReachTask", "ReachEnv", "ReachVectorEnv", "GoalReachEnv", "GoalReachVectorEnv", "HOME"]
+__all__ = ["HOME", "GoalReachEnv", "GoalReachTask", "GoalReachVectorEnv", "ReachEnv", "ReachTask", "ReachVectorEnv"]
 
 #: Nominal start poses (targets and starts are sampled around them for the UR5; planar arms use all angles).
 HOME = {"ur5": np.array([0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0])}
@@ -113,11 +113,12 @@ class GoalReachTask(ReachTask):
     def observe(self):
         n, k = self.n, len(self.dims)
         flat = self.obs
-        return {
-            "observation": flat[:, : 3 * n + k].copy(),
-            "achieved_goal": flat[:, 3 * n : 3 * n + k].copy(),
-            "desired_goal": flat[:, 3 * n + k : 3 * n + 2 * k].copy(),
+        parts = {
+            "observation": flat[:, : 3 * n + k],
+            "achieved_goal": flat[:, 3 * n : 3 * n + k],
+            "desired_goal": flat[:, 3 * n + k : 3 * n + 2 * k],
         }
+        return {key: parts[key].copy() for key in self.single_observation_space.spaces}  # the space's key order
 
     def compute_reward(self, achieved_goal, desired_goal, info=None):
         """Vectorised over any leading batch shape, as SB3's ``HerReplayBuffer`` calls it."""
@@ -129,7 +130,8 @@ class GoalReachTask(ReachTask):
     def _compute(self):
         super()._compute()
         n, k = self.n, len(self.dims)
-        self.out[:, 0] = self.compute_reward(self.obs[:, 3 * n : 3 * n + k], self.target) + self.out[:, 3]
+        # the env's reward is compute_reward exactly, so rewards HER relabels match the env's own
+        self.out[:, 0] = self.compute_reward(self.obs[:, 3 * n : 3 * n + k], self.target)
 
 
 _DOC_COMMON = """
@@ -207,7 +209,8 @@ class GoalReachEnv(ArmEnv):
     ## Rewards
     ``reward_type="sparse"`` (default): ``-1`` until the tip is within
     ``success_threshold`` of the goal, then ``0``; ``"dense"``: ``-distance``.
-    Minus ``ctrl_cost * |action|^2`` in the env's own reward.
+    The env's reward is exactly ``compute_reward`` (no control cost), so the
+    rewards HER relabels equal the env's own; ``info["reward_ctrl"]`` reports the effort.
 """
         + _DOC_COMMON
     )

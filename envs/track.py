@@ -12,7 +12,7 @@ from .core import ArmEnv, ArmTask, ArmVectorEnv
 from .reach import HOME
 from .trajectories import point_to_point
 
-__all__ = ["TrackTask", "TorqueTrackEnv", "TorqueTrackVectorEnv"]
+__all__ = ["TorqueTrackEnv", "TorqueTrackVectorEnv", "TrackTask"]
 
 
 class TrackTask(ArmTask):

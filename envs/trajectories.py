@@ -6,7 +6,7 @@ import numpy as np
 
 from .kernels import quintic
 
-__all__ = ["quintic_time_scaling", "point_to_point"]
+__all__ = ["point_to_point", "quintic_time_scaling"]
 
 
 def quintic_time_scaling(Tf, t):

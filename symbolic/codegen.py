@@ -617,7 +617,9 @@ class CompiledModel:
             raise ValueError(f"substeps must be a positive integer; got {substeps!r}")
         if inplace:
             for name, a in (("q", q), ("qd", qd)):
-                if not (isinstance(a, np.ndarray) and a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable):
+                if not (
+                    isinstance(a, np.ndarray) and a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable
+                ):
                     raise ValueError(f"{name} must be a writeable C-contiguous float64 array for inplace=True")
         else:
             q = np.array(q, dtype=np.float64, order="C")

@@ -1,0 +1,289 @@
+"""The Gymnasium environments: API conformance, determinism, pickling, vector = single,
+physics = the compiled model, baselines that solve the tasks, rendering, bad input."""
+
+from __future__ import annotations
+
+import copy
+import os
+import pickle
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env as gym_check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import envs
+from envs.baselines import ComputedTorqueTracker, RandomPolicy, ResolvedRateReacher, evaluate
+
+IDS = list(envs.ENV_IDS)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_gymnasium_check_env(env_id):
+    env = gym.make(env_id).unwrapped
+    gym_check_env(env, skip_render_check=True)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_sb3_check_env(env_id):
+    sb3_check_env(gym.make(env_id).unwrapped, warn=True, skip_render_check=True)
+
+
+def _rollout(env, seed, steps=60, action_seed=1):
+    rng = np.random.default_rng(action_seed)
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for _ in range(steps):
+        obs, r, term, trunc, info = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
+        assert isinstance(r, float) and isinstance(term, bool) and isinstance(trunc, bool)
+        assert isinstance(info["is_success"], bool)
+        out.append(obs)
+        out.append(r)
+    return out
+
+
+def _flat(x):
+    return np.concatenate([np.ravel(x[k]) for k in sorted(x)]) if isinstance(x, dict) else np.ravel(x)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_seeded_determinism_and_pickling(env_id):
+    a, b = gym.make(env_id), gym.make(env_id)
+    ra, rb = _rollout(a, 3), _rollout(b, 3)
+    for x, y in zip(ra, rb):
+        np.testing.assert_array_equal(
+            _flat(x) if not isinstance(x, float) else x, _flat(y) if not isinstance(y, float) else y
+        )
+    assert not np.allclose(_flat(_rollout(a, 4)[0]), _flat(ra[0]))  # another seed, another start
+    # a pickled or deep-copied env continues exactly where the original is
+    env = gym.make(env_id)
+    env.reset(seed=5)
+    env.step(env.action_space.sample())
+    for clone in (pickle.loads(pickle.dumps(env)), copy.deepcopy(env)):
+        act = np.full(env.action_space.shape, 0.3, np.float32)
+        o1 = env.unwrapped.task.q.copy()
+        np.testing.assert_array_equal(clone.unwrapped.task.q, o1)
+        np.testing.assert_array_equal(_flat(clone.step(act)[0]), _flat(copy.deepcopy(env).step(act)[0]))
+
+
+@pytest.mark.parametrize("env_id", ["mr/Reach2R-v0", "mr/ReachUR5-v0", "mr/GoalReachUR5-v0", "mr/TorqueTrack2R-v0"])
+def test_vector_env_equals_single_envs(env_id):
+    """Native vector env vs Gymnasium's SyncVectorEnv of single envs, across autoresets (short episodes)."""
+    n, T = 4, 12
+    native = gym.make_vec(env_id, num_envs=n, max_episode_steps=T)
+    assert type(native).__name__.endswith("VectorEnv") and "Sync" not in type(native).__name__
+    sync = gym.vector.SyncVectorEnv([lambda: gym.make(env_id, max_episode_steps=T) for _ in range(n)])
+    o1, _ = native.reset(seed=10)
+    o2, _ = sync.reset(seed=10)
+    np.testing.assert_allclose(_flat(o1), _flat(o2), atol=1e-9)
+    rng = np.random.default_rng(0)
+    for _ in range(3 * T):
+        act = rng.uniform(-1, 1, (n, native.single_action_space.shape[0])).astype(np.float32)
+        s1, s2 = native.step(act), sync.step(act)
+        for x, y in zip(s1[:4], s2[:4]):
+            np.testing.assert_allclose(_flat(x).astype(float), _flat(y).astype(float), atol=1e-9)
+        np.testing.assert_array_equal(s1[4]["is_success"], s2[4]["is_success"])
+
+
+def test_env_physics_is_the_compiled_model():
+    """One torque step equals semi-implicit Euler on model.forward_dynamics with the env's damping."""
+    env = gym.make("mr/Reach3R-v0").unwrapped
+    env.reset(seed=0)
+    t = env.task
+    q, qd = t.q[0].copy(), t.qd[0].copy()
+    a = np.array([0.3, -0.5, 0.8], np.float32)
+    env.step(a)
+    h = t.dt / t.substeps
+    for _ in range(t.substeps):
+        qdd = t.model.forward_dynamics(q, qd, a.astype(float) * t.tau_limits - t.damping * qd)
+        qd = qd + h * qdd
+        q = q + h * qd
+    np.testing.assert_allclose(t.qd[0], np.clip(qd, -t.qd_limits, t.qd_limits), atol=1e-12)
+    np.testing.assert_allclose(t.q[0], np.mod(q + np.pi, 2 * np.pi) - np.pi, atol=1e-12)
+    # the observation's tip is the model's forward kinematics
+    obs = t.observe()[0]
+    np.testing.assert_allclose(obs[9:11], t.model.fk(t.q[0])[:2, 3], atol=1e-6)
+
+
+def test_rk4_option_and_gravity_compensation():
+    env = gym.make("mr/ReachUR5-v0", integrator="rk4", gravity_compensation=True).unwrapped
+    env.reset(seed=1)
+    q0 = env.task.q[0].copy()
+    for _ in range(50):  # zero action: gravity compensated, damped -> the arm stays put
+        env.step(np.zeros(6, np.float32))
+    np.testing.assert_allclose(env.task.q[0], q0, atol=1e-6)
+    env2 = gym.make("mr/ReachUR5-v0").unwrapped
+    env2.reset(seed=1)
+    for _ in range(50):
+        env2.step(np.zeros(6, np.float32))
+    assert np.abs(env2.task.q[0] - q0).max() > 0.1  # without compensation it falls
+
+
+def test_velocity_control_is_kinematic():
+    env = gym.make("mr/Reach2R-v0", control="velocity").unwrapped
+    env.reset(seed=0)
+    q0 = env.task.q[0].copy()
+    env.step(np.array([0.5, -0.25], np.float32))
+    np.testing.assert_allclose(
+        env.task.q[0], q0 + env.task.dt * np.array([0.5, -0.25]) * env.task.qd_limits, atol=1e-12
+    )
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_observations_stay_finite_and_in_bounds_under_extreme_actions(env_id):
+    env = gym.make(env_id)
+    space = env.observation_space
+    env.reset(seed=0)
+    rng = np.random.default_rng(2)
+    for i in range(400):
+        act = np.sign(rng.normal(size=env.action_space.shape)).astype(np.float32)  # bang-bang at the limits
+        obs, r, term, trunc, _ = env.step(act)
+        assert space.contains(obs), (i, obs)
+        assert np.isfinite(r)
+        if term or trunc:
+            env.reset()
+
+
+def test_instability_terminates_with_a_reason_and_no_nan():
+    env = gym.make("mr/Reach2R-v0", damping=1e6, substeps=50).unwrapped  # explicit damping far past stability
+    env.reset(seed=0)
+    obs, r, term, trunc, info = env.step(np.ones(2, np.float32))
+    assert term and "unstable" in info["reason"]
+    assert np.all(np.isfinite(obs)) and np.isfinite(r)
+
+
+@pytest.mark.parametrize(
+    ("action", "match"),
+    [
+        (np.array([np.nan, 0.0]), "NaN"),
+        (np.zeros(3), r"action must have shape \(2,\)"),
+        (np.array([np.inf, 1.0]), "NaN"),
+    ],
+)
+def test_bad_actions_raise(action, match):
+    env = gym.make("mr/Reach2R-v0").unwrapped
+    env.reset(seed=0)
+    q = env.task.q.copy()
+    with pytest.raises(ValueError, match=match):
+        env.step(action)
+    np.testing.assert_array_equal(env.task.q, q)  # nothing moved
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"robot": "kuka"}, "robot must be"),
+        ({"control": "force"}, "control must be"),
+        ({"integrator": "leapfrog"}, "integrator must be"),
+        ({"dt": -0.1}, "dt must be positive"),
+        ({"render_mode": "ascii"}, "render_mode must be"),
+    ],
+)
+def test_bad_arguments_raise(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make("mr/Reach2R-v0", **kwargs)
+
+
+def test_reset_options_fix_target_and_state():
+    env = gym.make("mr/Reach2R-v0").unwrapped
+    obs, info = env.reset(seed=0, options={"target": [1.0, 0.5], "q": [0.1, 0.2]})
+    np.testing.assert_allclose(obs[8:10], [1.0, 0.5])
+    np.testing.assert_allclose(env.task.q[0], [0.1, 0.2])
+    tip = env.task.model.fk(np.array([0.1, 0.2]))[:2, 3]
+    assert info["distance"] == pytest.approx(np.linalg.norm(tip - [1.0, 0.5]))
+
+
+def test_goal_env_compute_reward_is_vectorised_and_matches_step():
+    env = gym.make("mr/GoalReachUR5-v0")
+    obs, _ = env.reset(seed=0)
+    obs, r, *_ = env.step(env.action_space.sample())
+    u = env.unwrapped
+    assert r == u.compute_reward(obs["achieved_goal"], obs["desired_goal"], {})
+    ag = np.random.default_rng(0).normal(size=(5, 7, 3))
+    out = u.compute_reward(ag, ag + 0.01, None)
+    assert out.shape == (5, 7) and np.all(out == 0.0)
+    assert np.all(u.compute_reward(ag, ag + 1.0, None) == -1.0)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_model_based_baselines_solve_the_tasks(env_id):
+    res = evaluate(env_id, envs.baselines.baseline_for, episodes=10, seed=100)
+    assert res["success_rate"] == 1.0, res
+    rnd = evaluate(env_id, RandomPolicy, episodes=3, seed=100)
+    assert rnd["mean_return"] < res["mean_return"]
+
+
+def test_baseline_classes_work_in_velocity_mode():
+    env = gym.make("mr/ReachUR5-v0", control="velocity")
+    pol = ResolvedRateReacher(env)
+    env.reset(seed=7)
+    for _ in range(200):
+        *_, info = env.step(pol())
+    assert info["is_success"]
+    assert isinstance(ComputedTorqueTracker(gym.make("mr/TorqueTrack2R-v0")), ComputedTorqueTracker)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_rgb_array_rendering(env_id):
+    env = gym.make(env_id, render_mode="rgb_array")
+    env.reset(seed=0)
+    f0 = env.render()
+    assert f0.dtype == np.uint8 and f0.ndim == 3 and f0.shape[2] == 3 and f0.shape[0] > 100
+    for _ in range(10):
+        env.step(np.ones(env.action_space.shape, np.float32))
+    assert not np.array_equal(env.render(), f0)  # the arm moved
+    venv = gym.make_vec(env_id, num_envs=2)
+    venv.reset(seed=0)
+    assert venv.render().shape == f0.shape
+
+
+def test_string_entry_point_without_importing_envs():
+    code = "import gymnasium as gym; e = gym.make('envs:mr/Reach2R-v0'); print(e.reset(seed=0)[0].shape)"
+    env = dict(os.environ, PYTHONPATH=os.path.dirname(os.path.dirname(__file__)))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert "(12,)" in out.stdout
+
+
+def test_sb3_vec_env_adapter_semantics():
+    from envs.sb3 import SB3VecEnv
+
+    venv = SB3VecEnv("mr/Reach2R-v0", num_envs=3, max_episode_steps=5)
+    venv.seed(0)
+    obs = venv.reset()
+    assert obs.shape == (3, 12) and obs.dtype == np.float32
+    for t in range(5):
+        obs, rew, done, infos = venv.step(np.zeros((3, 2), np.float32))
+    assert done.all() and all(i["TimeLimit.truncated"] for i in infos)
+    assert all(i["terminal_observation"].shape == (12,) for i in infos)
+    assert not np.allclose(obs, np.stack([i["terminal_observation"] for i in infos]))  # reset in the same step
+    # the same seeds give the native vector env's first observation
+    native = gym.make_vec("mr/Reach2R-v0", num_envs=3)
+    o, _ = native.reset(seed=0)
+    venv.seed(0)
+    np.testing.assert_array_equal(venv.reset(), o)
+    g = SB3VecEnv("mr/GoalReachUR5-v0", num_envs=2)
+    ob = g.reset()
+    r = g.env_method("compute_reward", ob["achieved_goal"], ob["desired_goal"], [{}, {}], indices=[0])[0]
+    assert r.shape == (2,)
+
+
+def test_sb3_trains_on_the_adapter_and_on_a_subprocess_vec_env():
+    """Smoke: PPO on the batched adapter and on SubprocVecEnv (the envs pickle into workers)."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    from envs.sb3 import SB3VecEnv
+
+    torch.set_num_threads(1)
+    PPO("MlpPolicy", SB3VecEnv("mr/Reach2R-v0", num_envs=4, seed=0), n_steps=32, batch_size=64, seed=0).learn(256)
+    sub = make_vec_env("mr/Reach2R-v0", n_envs=2, vec_env_cls=SubprocVecEnv, vec_env_kwargs={"start_method": "fork"})
+    try:
+        PPO("MlpPolicy", sub, n_steps=32, batch_size=64, seed=0).learn(128)
+    finally:
+        sub.close()
