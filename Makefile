@@ -18,14 +18,14 @@ $(VENV)/.installed-%: pyproject.toml
 	touch $@
 
 demo: $(VENV)/.installed-dev
-	$(PY) -m symbolic.demo
+	$(PY) -m envs.demo
 
 test: $(VENV)/.installed-dev
 	$(PY) -m pytest -q
 
 lint: $(VENV)/.installed-dev
-	$(VENV)/bin/ruff check symbolic tests benchmarks
-	$(VENV)/bin/ruff format --check symbolic tests benchmarks
+	$(VENV)/bin/ruff check symbolic envs tests benchmarks
+	$(VENV)/bin/ruff format --check symbolic envs tests benchmarks
 
 bench: $(VENV)/.installed-dev
 	$(PY) benchmarks/run_all.py

@@ -129,6 +129,28 @@ def evaluate(env_id: str, policy_factory, episodes: int = 100, seed: int = 0, **
     }
 
 
+def results(env_ids, episodes: int = 100) -> list[dict]:
+    """The model-based controller and the random policy on each env."""
+    rows = []
+    for env_id in env_ids:
+        for name, factory in (("model-based", baseline_for), ("random", RandomPolicy)):
+            res = evaluate(env_id, factory, episodes=episodes)
+            res["policy"] = name
+            rows.append(res)
+    return rows
+
+
+def table(rows) -> str:
+    """A markdown table of :func:`results`."""
+    lines = ["| env | policy | episodes | success | mean return | final error |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(
+            f"| {r['env']} | {r['policy']} | {r['episodes']} | {100 * r['success_rate']:.0f} % | "
+            f"{r['mean_return']:.1f} ± {r['std_return']:.1f} | {r['final_error']:.1e} |"
+        )
+    return "\n".join(lines)
+
+
 def main(argv=None):
     import envs
 
@@ -137,18 +159,8 @@ def main(argv=None):
     ap.add_argument("--episodes", type=int, default=100)
     ap.add_argument("--json", help="also write the results here")
     args = ap.parse_args(argv)
-    rows = []
-    print("| env | policy | success | mean return | final error |\n|---|---|---|---|---|")
-    for env_id in args.env:
-        for name, factory in (("model-based", baseline_for), ("random", RandomPolicy)):
-            res = evaluate(env_id, factory, episodes=args.episodes)
-            res["policy"] = name
-            rows.append(res)
-            print(
-                f"| {env_id} | {name} | {100 * res['success_rate']:.0f} % | "
-                f"{res['mean_return']:.1f} ± {res['std_return']:.1f} | {res['final_error']:.4f} |",
-                flush=True,
-            )
+    rows = results(args.env, args.episodes)
+    print(table(rows))
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=2)

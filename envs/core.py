@@ -120,7 +120,7 @@ class ArmTask:
         self.a = np.zeros((self.num, n))  # the last clipped action
         self.out = np.zeros((self.num, len(self.info_keys) + 2))
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n,), np.float32)
-        self._physics = kernels.physics_kernel(self.model)
+        self._physics = kernels.physics_kernel(self.model, parallel=self.num >= kernels.PARALLEL_MIN_BATCH)
         self._method = {"euler": 0, "rk4": 1}[integrator]
 
     # ----- what subclasses provide
@@ -208,7 +208,7 @@ class ArmEnv(gym.Env):
         self.render_mode = render_mode
         self.observation_space = self.task.single_observation_space
         self.action_space = self.task.action_space
-        self.metadata = dict(self.metadata, render_fps=int(round(1 / self.task.dt)))
+        self.metadata = dict(self.metadata, render_fps=round(1 / self.task.dt))
         self._renderer = None
 
     def _obs(self):

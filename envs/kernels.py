@@ -1,6 +1,6 @@
 """Fused numba kernels that step a batch of arms and compute the tasks' observations and rewards.
 
-Each kernel is built around one compiled model's own kernels (``step_1``,
+Each kernel is built around one compiled model's own kernels (``step_work``,
 ``fk_1``, ``gravity_forces_1`` from :mod:`symbolic.codegen`), so a whole
 environment step stays in machine code. They are closures over those
 dispatchers, compiled once per process and robot (about half a second) and
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from numba import njit
 
@@ -34,37 +35,38 @@ def quintic(Tf, t):
     return s, sd, sdd
 
 
-def physics_kernel(model):
+#: batches at least this large are split across the CPU's threads
+PARALLEL_MIN_BATCH = 64
+
+
+def physics_kernel(model, parallel: bool = False):
     """``physics(q, qd, a, tau_lim, qd_lim, damping, wrap, dt, substeps, method, velocity, gravity_comp, unstable)``.
 
     In place, for each arm ``b``: clip ``a[b]`` to [-1, 1]; torque control integrates
-    ``tau = a tau_lim (+ g(q)) - damping qd``, re-evaluated every substep, with the model's ``step_1``; velocity
-    control sets ``qd = a qd_lim`` and ``q += dt qd``. Speeds are limited to ``qd_lim``,
-    a state that left the finite numbers is restored and flagged in ``unstable``,
-    revolute angles (``wrap``) are wrapped into [-pi, pi). Returns the count of
-    non-finite actions, having changed nothing if it is not zero (the caller raises).
+    ``tau = a tau_lim (+ g(q)) - damping qd``, re-evaluated every substep, with the
+    model's ``step_work``; velocity control sets ``qd = a qd_lim`` and ``q += dt qd``.
+    Speeds are limited to ``qd_lim``, a state that left the finite numbers is
+    restored and flagged in ``unstable``, revolute angles (``wrap``) are wrapped
+    into [-pi, pi). Returns the count of non-finite actions, having changed
+    nothing if it is not zero (the caller raises). ``parallel=True`` splits the
+    batch into one chunk per thread; each arm's arithmetic is the same either way.
     """
-    key = ("physics", str(model.source_path))
+    key = ("physics", str(model.source_path), parallel)
     if key in _BUILT:
         return _BUILT[key]
-    step1 = model._fn("step_1")
+    step_work = model._fn("step_work")
     grav1 = model._fn("gravity_forces_1")
 
     @njit(nogil=True)
-    def physics(q, qd, a, tau_lim, qd_lim, damping, wrap, dt, substeps, method, velocity, gravity_comp, unstable):
-        B, n = q.shape
-        bad_actions = 0
-        for b in range(B):  # check everything before changing anything
-            for j in range(n):
-                if not math.isfinite(a[b, j]):
-                    bad_actions += 1
-        if bad_actions:
-            return bad_actions
+    def arms(lo, hi, q, qd, a, tau_lim, qd_lim, damping, wrap, dt, substeps, method, velocity, gravity_comp, unstable):
+        n = q.shape[1]
         tau = np.empty(n)
         g = np.zeros(n)
         q0 = np.empty(n)
         qd0 = np.empty(n)
-        for b in range(B):
+        Mw = np.empty((n, n))  # the integrator's work arrays, allocated once per chunk
+        work = np.empty((9, n))
+        for b in range(lo, hi):
             for j in range(n):
                 a[b, j] = min(1.0, max(-1.0, a[b, j]))
                 q0[j] = q[b, j]
@@ -80,7 +82,7 @@ def physics_kernel(model):
                         grav1(q[b], g)
                     for j in range(n):
                         tau[j] = a[b, j] * tau_lim[j] + g[j] - damping[j] * qd[b, j]
-                    step1(q[b], qd[b], tau, h, 1, method)
+                    step_work(q[b], qd[b], tau, h, 1, method, Mw, work)
             finite = True
             for j in range(n):
                 qd[b, j] = min(qd_lim[j], max(-qd_lim[j], qd[b, j]))
@@ -92,29 +94,44 @@ def physics_kernel(model):
                     qd[b, j] = qd0[j]
                 if wrap[j]:
                     q[b, j] = (q[b, j] + math.pi) % (2.0 * math.pi) - math.pi
-        return bad_actions
+
+    @njit(nogil=True, parallel=parallel)
+    def physics(q, qd, a, tau_lim, qd_lim, damping, wrap, dt, substeps, method, velocity, gravity_comp, unstable):
+        B, n = q.shape
+        bad_actions = 0
+        for b in range(B):  # check everything before changing anything
+            for j in range(n):
+                if not math.isfinite(a[b, j]):
+                    bad_actions += 1
+        if bad_actions:
+            return bad_actions
+        chunks = numba.get_num_threads() if parallel else 1
+        for c in numba.prange(chunks):
+            arms(c * B // chunks, (c + 1) * B // chunks, q, qd, a, tau_lim, qd_lim, damping, wrap, dt, substeps,
+                 method, velocity, gravity_comp, unstable)  # fmt: skip
+        return 0
 
     _BUILT[key] = physics
     return physics
 
 
-def reach_kernel(model, dims):
+def reach_kernel(model, dims, parallel: bool = False):
     """``reach(q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, obs, out)``: observations
     ``[cos q, sin q, qd / qd_lim, tip, target, target - tip]`` (float32) and per arm
     ``out[b] = (reward, distance, reward_dist, reward_ctrl, success)``."""
     dims = tuple(int(d) for d in dims)
-    key = ("reach", str(model.source_path), dims)
+    key = ("reach", str(model.source_path), dims, parallel)
     if key in _BUILT:
         return _BUILT[key]
     fk1 = model._fn("fk_1")
     dim_arr = np.array(dims, dtype=np.int64)
     k = len(dims)
 
-    @njit(nogil=True)
+    @njit(nogil=True, parallel=parallel)
     def reach(q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, obs, out):
         B, n = q.shape
-        T = np.empty((4, 4))
-        for b in range(B):
+        for b in numba.prange(B):
+            T = np.empty((4, 4))
             fk1(q[b], T)
             for j in range(n):
                 obs[b, j] = math.cos(q[b, j])

@@ -37,7 +37,7 @@ class ReachTask(ArmTask):
         self.target = np.zeros((self.num, len(self.dims)))
         self.single_observation_space = self._space()
         self._alloc_obs(3 * self.n + 3 * len(self.dims))
-        self._kernel = kernels.reach_kernel(self.model, self.dims)
+        self._kernel = kernels.reach_kernel(self.model, self.dims, parallel=self.num >= kernels.PARALLEL_MIN_BATCH)
 
     def _space(self):
         n, k, R = self.n, len(self.dims), self.reach

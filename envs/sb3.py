@@ -35,8 +35,8 @@ class SB3VecEnv(VecEnv):
         self.task = venv.task
         self.env_id = env_id
         self.max_episode_steps = max_episode_steps or spec.max_episode_steps
+        self.render_mode = "rgb_array"  # before VecEnv.__init__, which reads it
         super().__init__(num_envs, venv.single_observation_space, venv.single_action_space)
-        self.render_mode = "rgb_array"
         self._steps = np.zeros(num_envs, dtype=np.int64)
         self._rngs = [seeding.np_random(None if seed is None else seed + i)[0] for i in range(num_envs)]
         self._actions = None

@@ -206,11 +206,11 @@ def forward_dynamics_b(q, qd, tau, out):
 
 
 @kernel("void(float64[::1], float64[::1], float64[::1], float64, int64, int64, float64[:, ::1], float64[:, ::1])")
-def _step(q, qd, tau, dt, substeps, method, Mw, k):
+def step_work(q, qd, tau, dt, substeps, method, Mw, k):
     """Advance (q, qd) in place by substeps of dt/substeps under constant tau.
 
     method 0: semi-implicit Euler (velocity, then position; first order); 1: classical RK4.
-    k is a (9, N) work array.
+    Mw (N, N) and k (9, N) are work arrays, so kernels that step in a loop allocate nothing.
     """
     h = dt / substeps
     hw = k[8]
@@ -248,7 +248,7 @@ def _step(q, qd, tau, dt, substeps, method, Mw, k):
 
 @kernel("void(float64[::1], float64[::1], float64[::1], float64, int64, int64)")
 def step_1(q, qd, tau, dt, substeps, method):
-    _step(q, qd, tau, dt, substeps, method, np.empty((N, N)), np.empty((9, N)))
+    step_work(q, qd, tau, dt, substeps, method, np.empty((N, N)), np.empty((9, N)))
 
 
 @kernel("void(float64[:, ::1], float64[:, ::1], float64[:, ::1], float64, int64, int64)")
@@ -256,7 +256,7 @@ def step_b(q, qd, tau, dt, substeps, method):
     Mw = np.empty((N, N))
     k = np.empty((9, N))
     for b in range(q.shape[0]):
-        _step(q[b], qd[b], tau[b], dt, substeps, method, Mw, k)
+        step_work(q[b], qd[b], tau[b], dt, substeps, method, Mw, k)
 '''
 
 

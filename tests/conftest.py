@@ -43,6 +43,17 @@ def transforms(draw):
     return T
 
 
+def rk4(f, x, h, steps):
+    """A plain NumPy classical Runge-Kutta integration of ``x' = f(x)``: the tests' reference integrator."""
+    for _ in range(steps):
+        k1 = f(x)
+        k2 = f(x + h / 2 * k1)
+        k3 = f(x + h / 2 * k2)
+        k4 = f(x + h * k3)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x
+
+
 def joint_angles(n):
     """Joint vectors; angles in (0, 1e-6) are snapped to 0 because the library's
     MatrixExp6 treats them as no rotation at all (its NearZero), which we do not."""

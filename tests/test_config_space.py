@@ -7,6 +7,7 @@ import pytest
 import sympy as sp
 
 import symbolic as S
+from tests.conftest import rk4
 
 
 @pytest.mark.parametrize(
@@ -81,13 +82,7 @@ def test_four_bar_pfaffian_constraints_hold_along_a_motion():
         ns = np.linalg.svd(np.array(A_f(t), float))[2][-1]
         return ns if ns @ ref >= 0 else -ns
 
-    h = 5e-3
-    for _ in range(100):
-        k1 = flow(theta)
-        k2 = flow(theta + h / 2 * k1)
-        k3 = flow(theta + h / 2 * k2)
-        k4 = flow(theta + h * k3)
-        theta = theta + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    theta = rk4(flow, theta, 5e-3, 100)
     assert np.abs(np.array(g_f(theta), float)).max() < 1e-9
     # and a velocity outside the null space violates the constraint
     assert np.abs(np.array(A_f(theta), float) @ np.array([1.0, 0, 0, 0])).max() > 0.1

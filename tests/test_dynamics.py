@@ -12,6 +12,7 @@ import sympy as sp
 import symbolic as S
 from symbolic import robots
 from symbolic.interop import to_pinocchio
+from tests.conftest import rk4
 
 
 def _states(robot, k=12, seed=0):
@@ -161,13 +162,7 @@ def test_integrators_against_scipy_and_a_reference_rk4():
     assert 12 < errs["rk4", 200] / errs["rk4", 400] < 22
     assert 1.7 < errs["euler", 200] / errs["euler", 400] < 2.3
     np.testing.assert_array_equal(q0, [0.5, -0.3])  # inputs untouched
-    x, h = x0.copy(), 1.0 / 50
-    for _ in range(50):
-        k1 = f(x)
-        k2 = f(x + h / 2 * k1)
-        k3 = f(x + h / 2 * k2)
-        k4 = f(x + h * k3)
-        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    x = rk4(f, x0.copy(), 1.0 / 50, 50)
     q, qd = m.step(q0, qd0, tau, 1.0, substeps=50, method="rk4")
     np.testing.assert_allclose(np.concatenate([q, qd]), x, rtol=1e-13, atol=1e-13)
 

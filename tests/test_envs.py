@@ -88,6 +88,23 @@ def test_vector_env_equals_single_envs(env_id):
         np.testing.assert_array_equal(s1[4]["is_success"], s2[4]["is_success"])
 
 
+def test_parallel_batches_equal_serial_ones():
+    """Batches of 64 or more run on all threads; every arm's numbers are the serial ones."""
+    from envs.kernels import PARALLEL_MIN_BATCH
+
+    n = PARALLEL_MIN_BATCH + 8
+    big = gym.make_vec("mr/ReachUR5-v0", num_envs=n)
+    small = [gym.make_vec("mr/ReachUR5-v0", num_envs=8) for _ in range(n // 8)]
+    o_big, _ = big.reset(seed=0)
+    o_small = np.concatenate([v.reset(seed=8 * i)[0] for i, v in enumerate(small)])
+    np.testing.assert_array_equal(o_big, o_small)
+    act = np.random.default_rng(0).uniform(-1, 1, (n, 6)).astype(np.float32)
+    for _ in range(5):
+        o_big = big.step(act)[0]
+        o_small = np.concatenate([v.step(act[8 * i : 8 * i + 8])[0] for i, v in enumerate(small)])
+    np.testing.assert_array_equal(o_big, o_small)
+
+
 def test_env_physics_is_the_compiled_model():
     """One torque step equals semi-implicit Euler on model.forward_dynamics with the env's damping."""
     env = gym.make("mr/Reach3R-v0").unwrapped
@@ -150,7 +167,7 @@ def test_observations_stay_finite_and_in_bounds_under_extreme_actions(env_id):
 def test_instability_terminates_with_a_reason_and_no_nan():
     env = gym.make("mr/Reach2R-v0", damping=1e6, substeps=50).unwrapped  # explicit damping far past stability
     env.reset(seed=0)
-    obs, r, term, trunc, info = env.step(np.ones(2, np.float32))
+    obs, r, term, _trunc, info = env.step(np.ones(2, np.float32))
     assert term and "unstable" in info["reason"]
     assert np.all(np.isfinite(obs)) and np.isfinite(r)
 
@@ -255,8 +272,8 @@ def test_sb3_vec_env_adapter_semantics():
     venv.seed(0)
     obs = venv.reset()
     assert obs.shape == (3, 12) and obs.dtype == np.float32
-    for t in range(5):
-        obs, rew, done, infos = venv.step(np.zeros((3, 2), np.float32))
+    for _t in range(5):
+        obs, _rew, done, infos = venv.step(np.zeros((3, 2), np.float32))
     assert done.all() and all(i["TimeLimit.truncated"] for i in infos)
     assert all(i["terminal_observation"].shape == (12,) for i in infos)
     assert not np.allclose(obs, np.stack([i["terminal_observation"] for i in infos]))  # reset in the same step

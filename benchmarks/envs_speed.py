@@ -1,0 +1,71 @@
+"""Environment throughput beside MuJoCo's Reacher-v5, in one run, as ratios.
+
+python benchmarks/envs_speed.py
+"""
+
+from __future__ import annotations
+
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import envs  # noqa: F401
+
+try:
+    from benchmarks._timing import table
+except ImportError:
+    from _timing import table
+
+
+def single_steps_per_s(env_id: str, steps: int = 30000, seed: int = 0) -> float:
+    env = gym.make(env_id)
+    env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    acts = rng.uniform(-1, 1, (1000, *env.action_space.shape)).astype(np.float32)
+    for i in range(200):  # warm-up (kernels load on first use)
+        env.step(acts[i])
+    best = 0.0
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for i in range(steps // 3):
+            _, _, term, trunc, _ = env.step(acts[i % 1000])
+            if term or trunc:
+                env.reset()
+        best = max(best, (steps // 3) / (time.perf_counter() - t0))
+    return best
+
+
+def vector_steps_per_s(env_id: str, num_envs: int = 1024, steps: int = 200, **kwargs) -> float:
+    venv = gym.make_vec(env_id, num_envs=num_envs, **kwargs)
+    venv.reset(seed=0)
+    acts = np.random.default_rng(0).uniform(-1, 1, (num_envs, venv.single_action_space.shape[0])).astype(np.float32)
+    for _ in range(5):
+        venv.step(acts)
+    best = 0.0
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            venv.step(acts)
+        best = max(best, steps * num_envs / (time.perf_counter() - t0))
+    return best
+
+
+def run() -> str:
+    ref = single_steps_per_s("Reacher-v5")
+    ref_vec = vector_steps_per_s("Reacher-v5", num_envs=8, steps=1000, vectorization_mode="sync")
+    rows = [["MuJoCo Reacher-v5, `gymnasium.make`", f"{ref:,.0f}", "1.0", "reference"]]
+    rows.append(["MuJoCo Reacher-v5, `make_vec` sync, 8 envs", f"{ref_vec:,.0f}", f"{ref_vec / ref:.1f}", ""])
+    for env_id, target in (("mr/Reach2R-v0", 3), ("mr/ReachUR5-v0", 2), ("mr/TorqueTrackUR5-v0", None)):
+        s = single_steps_per_s(env_id)
+        rows.append([f"{env_id}, `gymnasium.make`", f"{s:,.0f}", f"{s / ref:.1f}", f">= {target}" if target else ""])
+    for env_id, target in (("mr/Reach2R-v0", 100), ("mr/ReachUR5-v0", 30)):
+        s = vector_steps_per_s(env_id)
+        rows.append([f"{env_id}, native vector env, 1024 envs", f"{s:,.0f}", f"{s / ref:.0f}", f">= {target}"])
+    return "Environment steps per second (random actions, best of 3):\n\n" + table(
+        ["environment", "steps/s", "ratio to Reacher-v5", "target"], rows
+    )
+
+
+if __name__ == "__main__":
+    print(run())
