@@ -8,7 +8,7 @@ PY      = $(VENV)/bin/python
 # stable-baselines3 does not pull a multi-GB CUDA build. Elsewhere: make TORCH=torch
 TORCH  ?= torch==2.13.0
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint bench notebooks clean
 
 $(VENV)/.installed-%: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -26,6 +26,9 @@ test: $(VENV)/.installed-dev
 lint: $(VENV)/.installed-dev
 	$(VENV)/bin/ruff check symbolic envs tests benchmarks
 	$(VENV)/bin/ruff format --check symbolic envs tests benchmarks
+
+notebooks: $(VENV)/.installed-dev
+	$(VENV)/bin/jupyter lab notebooks/
 
 bench: $(VENV)/.installed-dev
 	$(PY) benchmarks/run_all.py

@@ -18,9 +18,10 @@ import envs
 from envs.baselines import baseline_for
 
 
-def episode_frames(env_id: str, seed: int = 0, every: int = 2):
+def episode_frames(env_id: str, seed: int = 0, every: int = 2, policy_factory=baseline_for):
+    """Every ``every``-th frame of one seeded episode under ``policy_factory(env)``, and the seconds between them."""
     env = gym.make(env_id, render_mode="rgb_array")
-    policy = baseline_for(env)
+    policy = policy_factory(env)
     obs, _ = env.reset(seed=seed)
     frames = [env.render()]
     done, t = False, 0

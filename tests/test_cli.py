@@ -1,0 +1,99 @@
+"""``mr-gym train / eval / render``: every algorithm round-trips, the error paths are clear."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from envs import cli
+
+
+def _train(tmp_path, env_id, algo, steps, *extra):
+    out = tmp_path / f"{algo}-{env_id.split('/')[1]}"
+    args = ["train", "--env", env_id, "--algo", algo, "--timesteps", str(steps), "--seed", "0", "--out", str(out),
+            "--eval-episodes", "2", "--curve-points", "1", "--curve-episodes", "1", "--no-progress", *extra]  # fmt: skip
+    cli.main(args)
+    return out
+
+
+@pytest.mark.parametrize(
+    ("env_id", "algo", "extra"),
+    [
+        ("mr/Reach2R-v0", "sac", ()),
+        ("mr/Reach2R-v0", "td3", ("--n-envs", "2")),
+        ("mr/TorqueTrack2R-v0", "ppo", ("--hp", "n_steps=128", "--hp", "batch_size=64")),
+        ("mr/GoalReachUR5-v0", "sac", ()),  # HER
+    ],
+)
+def test_train_save_load_eval_render(tmp_path, env_id, algo, extra, capsys):
+    out = _train(tmp_path, env_id, algo, 300, *extra)
+    for name in ("config.json", "model.zip", "results.json", "curve.json", "learning_curve.png", "policy.gif"):
+        assert (out / name).exists(), name
+    assert any((out / "tb").iterdir()) and any((out / "checkpoints").iterdir())
+    results = json.loads((out / "results.json").read_text())
+    assert [r["policy"] for r in results["evaluation"]] == ["trained", "model-based", "random"]
+    rows = cli.main(["eval", "--run", str(out), "--episodes", "2"])
+    assert rows[0]["policy"] == "trained" and rows[0]["episodes"] == 2
+    cli.main(["render", "--run", str(out), "--gif", str(tmp_path / "again.gif")])
+    assert (tmp_path / "again.gif").stat().st_size > 1000
+    assert "| trained |" in capsys.readouterr().out
+
+
+def test_hyperparameters_come_from_the_file_and_the_command_line():
+    hp = cli.load_hyperparams("mr/GoalReachUR5-v0", "sac", ["learning_rate=3e-4", "net_arch=[64, 64]"])
+    assert hp["her"] is True and hp["learning_rate"] == 3e-4 and hp["net_arch"] == [64, 64] and hp["gamma"] == 0.95
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["train", "--env", "mr/Nope-v0", "--algo", "sac", "--out", "x"], "unknown env 'mr/Nope-v0'"),
+        (["train", "--env", "mr/Reach2R-v0", "--algo", "dqn", "--out", "x"], "unknown algorithm 'dqn'"),
+        (
+            [
+                "train",
+                "--env",
+                "mr/GoalReachUR5-v0",
+                "--algo",
+                "ppo",
+                "--out",
+                "OUT",
+                "--hp",
+                "her=true",
+                "--timesteps",
+                "10",
+            ],
+            "off-policy",
+        ),
+        (["train", "--env", "mr/Reach2R-v0", "--algo", "sac", "--out", "x", "--hp", "nonsense"], "key=value"),
+        (["eval", "--run", "nowhere"], "holds no trained run"),
+    ],
+)
+def test_clear_errors(tmp_path, argv, match):
+    argv = [a.replace("OUT", str(tmp_path / "her")) for a in argv]
+    with pytest.raises(SystemExit, match=match):
+        cli.main(argv)
+
+
+def test_a_run_folder_is_never_silently_overwritten(tmp_path):
+    out = _train(tmp_path, "mr/Reach2R-v0", "sac", 200)
+    with pytest.raises(SystemExit, match="already holds a different run .*timesteps"):
+        cli.main(["train", "--env", "mr/Reach2R-v0", "--algo", "sac", "--timesteps", "300", "--out", str(out)])
+    with pytest.raises(SystemExit, match="already holds this run; pass --force"):
+        cli.main(
+            ["train", "--env", "mr/Reach2R-v0", "--algo", "sac", "--timesteps", "200", "--seed", "0", "--out", str(out)]
+        )
+    stranger = tmp_path / "stranger"
+    stranger.mkdir()
+    (stranger / "notes.txt").write_text("mine")
+    with pytest.raises(SystemExit, match="holds no mr-gym run"):
+        cli.main(["train", "--env", "mr/Reach2R-v0", "--algo", "sac", "--out", str(stranger)])
+
+
+@pytest.mark.slow
+def test_sac_learns_reach2r(tmp_path):
+    """The README's result: SAC reaches >= 90 % success on mr/Reach2R-v0 within 50k steps (about 8 minutes here)."""
+    out = _train(tmp_path, "mr/Reach2R-v0", "sac", 50_000)
+    rows = json.loads((out / "results.json").read_text())["evaluation"]
+    assert rows[0]["success_rate"] >= 0.9, rows[0]
