@@ -78,7 +78,7 @@ def test_clear_errors(tmp_path, argv, match):
 
 def test_a_run_folder_is_never_silently_overwritten(tmp_path):
     out = _train(tmp_path, "mr/Reach2R-v0", "sac", 200)
-    with pytest.raises(SystemExit, match="already holds a different run .*timesteps"):
+    with pytest.raises(SystemExit, match=r"already holds a different run .*timesteps"):
         cli.main(["train", "--env", "mr/Reach2R-v0", "--algo", "sac", "--timesteps", "300", "--out", str(out)])
     with pytest.raises(SystemExit, match="already holds this run; pass --force"):
         cli.main(
