@@ -21,7 +21,7 @@ demo: $(VENV)/.installed-dev
 	$(PY) -m envs.demo
 
 test: $(VENV)/.installed-dev
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n 2
 
 lint: $(VENV)/.installed-dev
 	$(VENV)/bin/ruff check symbolic envs tests benchmarks

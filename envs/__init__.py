@@ -26,10 +26,21 @@ __all__ = [
     "TorqueTrackVectorEnv",
 ]
 
+TABLE = (0.0, 0.0, -9.81)
+
 #: id -> (single env class, vector env class, keyword arguments)
 _SPECS = {
-    "mr/Reach2R-v0": ("reach:ReachEnv", "reach:ReachVectorEnv", {"robot": "planar_2r"}),
-    "mr/Reach3R-v0": ("reach:ReachEnv", "reach:ReachVectorEnv", {"robot": "planar_3r"}),
+    # planar reaching on a table, like MuJoCo's Reacher: gravity along the joint axes does no work
+    "mr/Reach2R-v0": (
+        "reach:ReachEnv",
+        "reach:ReachVectorEnv",
+        {"robot": "planar_2r", "robot_kwargs": {"gravity": TABLE}},
+    ),
+    "mr/Reach3R-v0": (
+        "reach:ReachEnv",
+        "reach:ReachVectorEnv",
+        {"robot": "planar_3r", "robot_kwargs": {"gravity": TABLE}},
+    ),
     "mr/ReachUR5-v0": ("reach:ReachEnv", "reach:ReachVectorEnv", {"robot": "ur5"}),
     "mr/GoalReachUR5-v0": ("reach:GoalReachEnv", "reach:GoalReachVectorEnv", {"robot": "ur5"}),
     "mr/TorqueTrack2R-v0": ("track:TorqueTrackEnv", "track:TorqueTrackVectorEnv", {"robot": "planar_2r"}),

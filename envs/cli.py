@@ -47,12 +47,19 @@ def load_hyperparams(env_id: str, algo: str, overrides=()) -> dict:
     table = _toml(HYPERPARAMS.read_text())
     hp = dict(table["defaults"][algo])
     hp.update(table.get(env_id, {}).get(algo, {}))
-    for item in overrides:
-        if "=" not in item:
-            raise SystemExit(f"mr-gym: --hp takes key=value, got {item!r}")
-        k, v = item.split("=", 1)
-        hp[k.strip()] = _toml(f"x = {v}")["x"]
+    hp.update(_pairs(overrides, "--hp"))
     return hp
+
+
+def _pairs(items, flag) -> dict:
+    """``key=value`` command-line items with TOML values (``3e-4``, ``true``, ``[64, 64]``, ``"future"``)."""
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise SystemExit(f"mr-gym: {flag} takes key=value, got {item!r}")
+        k, v = item.split("=", 1)
+        out[k.strip()] = _toml(f"x = {v}")["x"]
+    return out
 
 
 def _check_env_and_algo(env_id, algo):
@@ -62,16 +69,17 @@ def _check_env_and_algo(env_id, algo):
         raise SystemExit(f"mr-gym: unknown algorithm {algo!r}; choose one of {', '.join(ALGOS)}")
 
 
-def make_vec_env(env_id: str, n_envs: int, seed: int):
+def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs=None):
     """``n_envs > 1``: the batched physics through :class:`envs.sb3.SB3VecEnv`; else one env in a ``DummyVecEnv``."""
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
     from .sb3 import SB3VecEnv
 
+    env_kwargs = env_kwargs or {}
     if n_envs > 1:
-        venv = SB3VecEnv(env_id, num_envs=n_envs, seed=seed)
+        venv = SB3VecEnv(env_id, num_envs=n_envs, seed=seed, **env_kwargs)
     else:
-        venv = DummyVecEnv([lambda: gym.make(env_id)])
+        venv = DummyVecEnv([lambda: gym.make(env_id, **env_kwargs)])
         venv.seed(seed)
     return VecMonitor(venv)
 
@@ -104,7 +112,7 @@ def _policy(model):
     return lambda env: lambda obs: model.predict(obs, deterministic=True)[0]
 
 
-def _curve_callback(env_id, out, eval_every, episodes, seed):
+def _curve_callback(env_id, out, eval_every, episodes, seed, env_kwargs):
     from stable_baselines3.common.callbacks import BaseCallback
 
     class Curve(BaseCallback):
@@ -118,7 +126,7 @@ def _curve_callback(env_id, out, eval_every, episodes, seed):
         def _on_step(self):
             if self.num_timesteps >= self.next:
                 self.next += eval_every
-                r = evaluate(env_id, _policy(self.model), episodes=episodes, seed=seed + 10_000)
+                r = evaluate(env_id, _policy(self.model), episodes=episodes, seed=seed + 10_000, **env_kwargs)
                 self.points.append({"timesteps": int(self.num_timesteps), **r})
                 self.logger.record("eval/success_rate", r["success_rate"])
                 self.logger.record("eval/mean_return", r["mean_return"])
@@ -163,11 +171,11 @@ def _check_run_folder(out: Path, config: dict, force: bool):
         raise SystemExit(f"mr-gym: {out} already holds this run; pass --force to train it again")
 
 
-def compare(env_id, model, episodes, seed=0) -> list[dict]:
+def compare(env_id, model, episodes, seed=0, env_kwargs=None) -> list[dict]:
     """The trained policy, the model-based baseline and a random policy on the same seeded episodes."""
     rows = []
     for name, factory in (("trained", _policy(model)), ("model-based", baseline_for), ("random", RandomPolicy)):
-        r = evaluate(env_id, factory, episodes=episodes, seed=seed)
+        r = evaluate(env_id, factory, episodes=episodes, seed=seed, **(env_kwargs or {}))
         rows.append({"policy": name, **r})
     return rows
 
@@ -188,18 +196,19 @@ def train(args) -> Path:
     _check_env_and_algo(args.env, args.algo)
     torch.set_num_threads(args.threads)  # small networks: one thread is fastest on few cores
     hp = load_hyperparams(args.env, args.algo, args.hp)
+    env_kwargs = _pairs(args.env_kwarg, "--env-kwarg")
     out = Path(args.out)
     config = {"env": args.env, "algo": args.algo, "seed": args.seed, "timesteps": args.timesteps,
-              "n_envs": args.n_envs, "hyperparams": hp}  # fmt: skip
+              "n_envs": args.n_envs, "env_kwargs": env_kwargs, "hyperparams": hp}  # fmt: skip
     _check_run_folder(out, config, args.force)
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.json").write_text(json.dumps(config, indent=2))
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
 
-    venv = make_vec_env(args.env, args.n_envs, args.seed)
+    venv = make_vec_env(args.env, args.n_envs, args.seed, env_kwargs)
     model = _build(args.algo, venv, hp, args.seed, out / "tb")
     every = max(args.timesteps // args.curve_points, 1)
-    curve = _curve_callback(args.env, out, every, args.curve_episodes, args.seed)
+    curve = _curve_callback(args.env, out, every, args.curve_episodes, args.seed, env_kwargs)
     ckpt = CheckpointCallback(
         save_freq=max(every // args.n_envs, 1), save_path=str(out / "checkpoints"), name_prefix="model"
     )
@@ -211,13 +220,13 @@ def train(args) -> Path:
     curve._on_step()  # the final point
     model.save(out / "model.zip")
     _plot_curve(curve.points, out / "learning_curve.png", f"{args.algo.upper()} on {args.env}")
-    rows = compare(args.env, model, args.eval_episodes)
+    rows = compare(args.env, model, args.eval_episodes, env_kwargs=env_kwargs)
     (out / "results.json").write_text(
         json.dumps({"wall_seconds": wall, "config": config, "evaluation": rows}, indent=2)
     )
     print(f"\n{args.algo.upper()} on {args.env}, {args.timesteps} steps, seed {args.seed}: {wall / 60:.1f} min\n")
     print(_table(rows))
-    _gif(args.env, model, out / "policy.gif")
+    _gif(args.env, model, out / "policy.gif", env_kwargs)
     print(f"\nrun folder: {out} (model.zip, learning_curve.png, policy.gif, results.json, tb/)")
     return out
 
@@ -230,14 +239,14 @@ def _load(run: Path):
         raise SystemExit(f"mr-gym: {run} holds no trained run (config.json and model.zip)")
     cfg = json.loads(cfg_path.read_text())
     cls = {"sac": sb3.SAC, "td3": sb3.TD3, "ppo": sb3.PPO}[cfg["algo"]]
-    env = make_vec_env(cfg["env"], 1, cfg["seed"]) if cfg["hyperparams"].get("her") else None
+    env = make_vec_env(cfg["env"], 1, cfg["seed"], cfg.get("env_kwargs")) if cfg["hyperparams"].get("her") else None
     return cfg, cls.load(run / "model.zip", env=env)
 
 
-def _gif(env_id, model, path):
+def _gif(env_id, model, path, env_kwargs=None):
     from .gifs import episode_frames, write_gif
 
-    frames, dt = episode_frames(env_id, policy_factory=_policy(model))
+    frames, dt = episode_frames(env_id, policy_factory=_policy(model), env_kwargs=env_kwargs)
     write_gif(frames, Path(path), dt, 240)
 
 
@@ -252,6 +261,8 @@ def main(argv=None):
     t.add_argument("--out", required=True)
     t.add_argument("--n-envs", type=int, default=1, help="> 1 trains on the batched physics (SB3VecEnv)")
     t.add_argument("--hp", action="append", default=[], metavar="KEY=VALUE", help="override a hyperparameter")
+    t.add_argument("--env-kwarg", action="append", default=[], metavar="KEY=VALUE",
+                   help="an env argument, e.g. gravity_compensation=true")  # fmt: skip
     t.add_argument("--eval-episodes", type=int, default=100)
     t.add_argument("--curve-points", type=int, default=10)
     t.add_argument("--curve-episodes", type=int, default=20)
@@ -271,13 +282,13 @@ def main(argv=None):
         train(args)
     elif args.cmd == "eval":
         cfg, model = _load(Path(args.run))
-        rows = compare(cfg["env"], model, args.episodes, args.seed)
+        rows = compare(cfg["env"], model, args.episodes, args.seed, cfg.get("env_kwargs"))
         print(_table(rows))
         return rows
     elif args.cmd == "render":
         cfg, model = _load(Path(args.run))
         path = Path(args.gif or Path(args.run) / "policy.gif")
-        _gif(cfg["env"], model, path)
+        _gif(cfg["env"], model, path, cfg.get("env_kwargs"))
         print(f"wrote {path}")
     else:
         from .demo import main as demo

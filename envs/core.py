@@ -47,12 +47,13 @@ DEFAULTS = {
 }
 
 
-def resolve_robot(robot) -> Robot:
-    """A :class:`~symbolic.robots.Robot` from itself or a shipped name (``"planar_2r"``, ``"planar_3r"``, ``"ur5"``)."""
+def resolve_robot(robot, robot_kwargs=None) -> Robot:
+    """A :class:`~symbolic.robots.Robot` from itself or a shipped name (``"planar_2r"``, ``"planar_3r"``, ``"ur5"``),
+    built with ``robot_kwargs`` (e.g. ``{"gravity": (0, 0, -9.81)}`` for a table-top planar arm)."""
     if isinstance(robot, Robot):
         return robot
     if robot in robots.ROBOTS:
-        return robots.ROBOTS[robot]()
+        return robots.ROBOTS[robot](**(robot_kwargs or {}))
     raise ValueError(f"robot must be a Robot or one of {sorted(robots.ROBOTS)}; got {robot!r}")
 
 
@@ -88,8 +89,9 @@ class ArmTask:
         damping=None,
         gravity_compensation: bool = False,
         ctrl_cost: float = 1e-3,
+        robot_kwargs: dict | None = None,
     ):
-        self.robot = resolve_robot(robot)
+        self.robot = resolve_robot(robot, robot_kwargs)
         self.model = compile_model(self.robot, progress=True)
         d = _defaults_for(self.robot)
         self.num = int(num)

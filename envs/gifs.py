@@ -18,9 +18,9 @@ import envs
 from envs.baselines import baseline_for
 
 
-def episode_frames(env_id: str, seed: int = 0, every: int = 2, policy_factory=baseline_for):
+def episode_frames(env_id: str, seed: int = 0, every: int = 2, policy_factory=baseline_for, env_kwargs=None):
     """Every ``every``-th frame of one seeded episode under ``policy_factory(env)``, and the seconds between them."""
-    env = gym.make(env_id, render_mode="rgb_array")
+    env = gym.make(env_id, render_mode="rgb_array", **(env_kwargs or {}))
     policy = policy_factory(env)
     obs, _ = env.reset(seed=seed)
     frames = [env.render()]

@@ -171,7 +171,9 @@ class ReachEnv(ArmEnv):
     ## Description
     The arm's dynamics are the compiled Lagrangian / Newton-Euler model of
     :mod:`symbolic`; the env integrates them. The agent must bring the tip to a
-    target point in the workspace and keep it there.
+    target point in the workspace and keep it there. The planar arms
+    (``mr/Reach2R-v0``, ``mr/Reach3R-v0``) lie on a table, like MuJoCo's Reacher
+    (gravity along their joint axes does no work); the UR5 works under gravity.
 
     ## Observation Space
     ``Box(float32)`` of ``cos q`` (n), ``sin q`` (n), ``qd / qd_limits`` (n, in

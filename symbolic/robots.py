@@ -156,7 +156,7 @@ def _rod(mass, length, radius=0.02):
     return spatial_inertia([ixx, iyy, iyy], mass)
 
 
-def _planar(name, lengths, masses, point_mass, tau_limits):
+def _planar(name, lengths, masses, point_mass, tau_limits, gravity):
     n = len(lengths)
     x = np.concatenate([[0.0], np.cumsum(lengths)])  # joint i at x[i]
     S = np.zeros((6, n))
@@ -176,7 +176,7 @@ def _planar(name, lengths, masses, point_mass, tau_limits):
         Slist=S,
         Mlist=Mlist,
         Glist=Glist,
-        gravity=[0.0, -9.81, 0.0],
+        gravity=gravity,
         q_limits=np.tile([-math.pi, math.pi], (n, 1)),
         qd_limits=np.full(n, 4 * math.pi),
         tau_limits=tau_limits,
@@ -184,22 +184,37 @@ def _planar(name, lengths, masses, point_mass, tau_limits):
     )
 
 
-def planar_2r(L1=1.0, L2=1.0, m1=1.0, m2=1.0, point_mass: bool = False, tau_limits=(40.0, 20.0)) -> Robot:
-    """A planar 2R arm in the vertical xy-plane, gravity along -y, joints about z.
+def _planar_name(base, point_mass, gravity):
+    kind = "point-mass" if point_mass else "rod"
+    table = "_table" if abs(gravity[0]) + abs(gravity[1]) == 0 else ""
+    return f"{base}_{kind}{table}"
+
+
+def planar_2r(
+    L1=1.0, L2=1.0, m1=1.0, m2=1.0, point_mass: bool = False, tau_limits=(40.0, 20.0), gravity=(0.0, -9.81, 0.0)
+) -> Robot:
+    """A planar 2R arm in the xy-plane, joints about z; by default in a vertical plane, gravity along -y.
 
     ``point_mass=True`` is the book's model (Example 8.1 / Figure 8.1): masses
     ``m1``, ``m2`` at the links' far ends, whose ``M(theta)``, ``c`` and ``g`` are in
     closed form in the text. Otherwise the links are uniform rods (radius 2 cm).
-    The default torque limits hold either arm at any angle with a margin.
+    ``gravity=(0, 0, -9.81)`` lays the arm on a table (gravity along the joint axes
+    does no work), like MuJoCo's Reacher. The default torque limits hold either
+    arm at any angle with a margin.
     """
-    kind = "point-mass" if point_mass else "rod"
-    return _planar(f"planar_2r_{kind}", [L1, L2], [m1, m2], point_mass, tau_limits)
+    return _planar(_planar_name("planar_2r", point_mass, gravity), [L1, L2], [m1, m2], point_mass, tau_limits, gravity)
 
 
-def planar_3r(lengths=(1.0, 0.8, 0.6), masses=(1.0, 0.8, 0.6), point_mass: bool = False, tau_limits=(50.0, 25.0, 10.0)):
-    """A planar 3R arm in the vertical xy-plane (uniform rods by default), gravity along -y."""
-    kind = "point-mass" if point_mass else "rod"
-    return _planar(f"planar_3r_{kind}", list(lengths), list(masses), point_mass, tau_limits)
+def planar_3r(
+    lengths=(1.0, 0.8, 0.6),
+    masses=(1.0, 0.8, 0.6),
+    point_mass: bool = False,
+    tau_limits=(50.0, 25.0, 10.0),
+    gravity=(0.0, -9.81, 0.0),
+) -> Robot:
+    """A planar 3R arm (uniform rods by default), in a vertical plane (gravity -y) unless ``gravity`` says otherwise."""
+    name = _planar_name("planar_3r", point_mass, gravity)
+    return _planar(name, list(lengths), list(masses), point_mass, tau_limits, gravity)
 
 
 def ur5() -> Robot:
