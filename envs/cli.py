@@ -26,7 +26,7 @@ import numpy as np
 
 import envs
 
-from .baselines import RandomPolicy, baseline_for, evaluate
+from .baselines import RandomPolicy, baseline_for, evaluate, table
 
 __all__ = ["ALGOS", "load_hyperparams", "main", "train"]
 
@@ -180,16 +180,6 @@ def compare(env_id, model, episodes, seed=0, env_kwargs=None) -> list[dict]:
     return rows
 
 
-def _table(rows) -> str:
-    lines = ["| policy | episodes | success | mean return | final error |", "|---|---|---|---|---|"]
-    for r in rows:
-        lines.append(
-            f"| {r['policy']} | {r['episodes']} | {100 * r['success_rate']:.0f} % | "
-            f"{r['mean_return']:.1f} ± {r['std_return']:.1f} | {r['final_error']:.3g} |"
-        )
-    return "\n".join(lines)
-
-
 def train(args) -> Path:
     import torch
 
@@ -225,7 +215,7 @@ def train(args) -> Path:
         json.dumps({"wall_seconds": wall, "config": config, "evaluation": rows}, indent=2)
     )
     print(f"\n{args.algo.upper()} on {args.env}, {args.timesteps} steps, seed {args.seed}: {wall / 60:.1f} min\n")
-    print(_table(rows))
+    print(table(rows))
     _gif(args.env, model, out / "policy.gif", env_kwargs)
     print(f"\nrun folder: {out} (model.zip, learning_curve.png, policy.gif, results.json, tb/)")
     return out
@@ -283,7 +273,7 @@ def main(argv=None):
     elif args.cmd == "eval":
         cfg, model = _load(Path(args.run))
         rows = compare(cfg["env"], model, args.episodes, args.seed, cfg.get("env_kwargs"))
-        print(_table(rows))
+        print(table(rows))
         return rows
     elif args.cmd == "render":
         cfg, model = _load(Path(args.run))
