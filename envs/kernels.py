@@ -15,7 +15,7 @@ import numba
 import numpy as np
 from numba import njit
 
-__all__ = ["physics_kernel", "quintic", "reach_kernel", "track_kernel"]
+__all__ = ["PARALLEL_MIN_BATCH", "physics_kernel", "quintic", "reach_kernel", "track"]
 
 _BUILT: dict = {}
 
@@ -190,8 +190,3 @@ def track(
         out[b, 2] = r_track
         out[b, 3] = -ctrl_cost * a2
         out[b, 4] = 1.0 if emax < threshold else 0.0
-
-
-def track_kernel(model):
-    """The tracking kernel (it needs nothing robot-specific: compiled once and cached on disk)."""
-    return track

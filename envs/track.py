@@ -50,7 +50,7 @@ class TrackTask(ArmTask):
         hi = np.concatenate([np.ones(3 * n), math.pi * np.ones(n), np.ones(n), [1.0]]).astype(np.float32)
         self.single_observation_space = gym.spaces.Box(lo, hi, dtype=np.float32)
         self._alloc_obs(5 * n + 1)
-        self._kernel = kernels.track_kernel(self.model)
+        self._kernel = kernels.track
 
     def _sample(self, i, rng, options):
         options = options or {}

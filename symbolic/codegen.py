@@ -132,7 +132,7 @@ def _body(outputs, names, indent="    "):
     return lines, len(reps)
 
 
-def _unpack(vec, symbols, arg):
+def _unpack(symbols, arg):
     return [f"    {_local(s)} = {arg}[{i}]" for i, s in enumerate(symbols)], {s: _local(s) for s in symbols}
 
 
@@ -285,9 +285,9 @@ def generate_source(robot: Robot, progress=None) -> str:
     """The Python source of the compiled model of ``robot`` (see the module docstring)."""
     d = Derivation(robot)
     n = robot.n
-    q_un, qn = _unpack(None, list(d._q), "q")
-    qd_un, qdn = _unpack(None, list(d._qd), "qd")
-    qdd_un, qddn = _unpack(None, list(d._qdd), "qdd")
+    q_un, qn = _unpack(list(d._q), "q")
+    qd_un, qdn = _unpack(list(d._qd), "qd")
+    qdd_un, qddn = _unpack(list(d._qdd), "qdd")
     zero_qdd = {s: se.Integer(0) for s in d._qdd}
 
     def tick(what):
