@@ -30,17 +30,16 @@ TABLE = (0.0, 0.0, -9.81)
 
 #: id -> (single env class, vector env class, keyword arguments)
 _SPECS = {
-    # planar reaching on a table, like MuJoCo's Reacher: gravity along the joint axes does no work,
-    # so the motors need not hold the arm up and are sized for moving it (finer control per action unit)
+    # planar reaching on a table, like MuJoCo's Reacher: gravity along the joint axes does no work
     "mr/Reach2R-v0": (
         "reach:ReachEnv",
         "reach:ReachVectorEnv",
-        {"robot": "planar_2r", "robot_kwargs": {"gravity": TABLE, "tau_limits": (10.0, 5.0)}},
+        {"robot": "planar_2r", "robot_kwargs": {"gravity": TABLE}},
     ),
     "mr/Reach3R-v0": (
         "reach:ReachEnv",
         "reach:ReachVectorEnv",
-        {"robot": "planar_3r", "robot_kwargs": {"gravity": TABLE, "tau_limits": (12.0, 6.0, 3.0)}},
+        {"robot": "planar_3r", "robot_kwargs": {"gravity": TABLE}},
     ),
     "mr/ReachUR5-v0": ("reach:ReachEnv", "reach:ReachVectorEnv", {"robot": "ur5"}),
     "mr/GoalReachUR5-v0": ("reach:GoalReachEnv", "reach:GoalReachVectorEnv", {"robot": "ur5"}),
