@@ -141,6 +141,7 @@ def _plot_curve(points, path, title):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     t = [p["timesteps"] for p in points]
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.6))
@@ -150,6 +151,7 @@ def _plot_curve(points, path, title):
     b.set(xlabel="environment steps", ylabel="success rate (%)", ylim=(-5, 105), title="evaluation success")
     for ax in (a, b):
         ax.grid(alpha=0.3)
+        ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x / 1000:g}k"))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -205,9 +207,10 @@ def train(args) -> Path:
     t0 = time.perf_counter()
     model.learn(args.timesteps, callback=CallbackList([curve, ckpt]), progress_bar=not args.no_progress)
     wall = time.perf_counter() - t0
-    curve.num_timesteps = model.num_timesteps
-    curve.next = 0
-    curve._on_step()  # the final point
+    if not curve.points or curve.points[-1]["timesteps"] != model.num_timesteps:
+        curve.num_timesteps = model.num_timesteps
+        curve.next = 0
+        curve._on_step()  # the final point
     model.save(out / "model.zip")
     _plot_curve(curve.points, out / "learning_curve.png", f"{args.algo.upper()} on {args.env}")
     rows = compare(args.env, model, args.eval_episodes, env_kwargs=env_kwargs)
