@@ -236,6 +236,12 @@ def _load(run: Path):
     return cfg, cls.load(run / "model.zip", env=env)
 
 
+def evaluate_run(run, episodes: int = 100, seed: int = 0) -> list[dict]:
+    """A trained run folder's policy beside the model-based baseline and a random policy."""
+    cfg, model = _load(Path(run))
+    return compare(cfg["env"], model, episodes, seed, cfg.get("env_kwargs"))
+
+
 def _gif(env_id, model, path, env_kwargs=None):
     from .gifs import episode_frames, write_gif
 
@@ -274,10 +280,7 @@ def main(argv=None):
     if args.cmd == "train":
         train(args)
     elif args.cmd == "eval":
-        cfg, model = _load(Path(args.run))
-        rows = compare(cfg["env"], model, args.episodes, args.seed, cfg.get("env_kwargs"))
-        print(table(rows))
-        return rows
+        print(table(evaluate_run(args.run, args.episodes, args.seed)))
     elif args.cmd == "render":
         cfg, model = _load(Path(args.run))
         path = Path(args.gif or Path(args.run) / "policy.gif")
@@ -287,7 +290,7 @@ def main(argv=None):
         from .demo import main as demo
 
         demo()
-    return None
+    return 0
 
 
 if __name__ == "__main__":

@@ -22,9 +22,11 @@ class ReachTask(ArmTask):
     name = "reach"
     info_keys = ("distance", "reward_dist", "reward_ctrl")
 
-    def __init__(self, num=1, robot="planar_2r", *, distance_weight=1.0, success_threshold=0.05, **kwargs):
+    def __init__(self, num=1, robot="planar_2r", *, distance_weight=1.0, success_threshold=None, **kwargs):
         super().__init__(num, robot, **kwargs)
         self.distance_weight = float(distance_weight)
+        if success_threshold is None:  # 5 % of the arm's length: 10 cm for the 2R, 12 cm for the 3R, 5 cm for the UR5
+            success_threshold = 0.05 * (float(self.robot.M[0, 3]) if self.robot.planar else 1.0)
         self.success_threshold = float(success_threshold)
         r = self.robot
         if r.planar:  # the links' lengths
@@ -157,7 +159,8 @@ _DOC_COMMON = """
     ``gravity_compensation``, ``dt`` and ``substeps`` (defaults per robot in
     ``envs.core.DEFAULTS``), ``integrator`` (``"euler"`` semi-implicit or
     ``"rk4"``), ``damping``, ``distance_weight``, ``ctrl_cost``,
-    ``success_threshold`` (metres, 0.05), ``render_mode``.
+    ``success_threshold`` (metres; default 5 % of the arm's length: 0.10 for the 2R,
+    0.12 for the 3R, 0.05 for the UR5, whose arm is about 1 m), ``render_mode``.
 
     ## Version History
     * v0: initial release.

@@ -33,7 +33,8 @@ def test_train_save_load_eval_render(tmp_path, env_id, algo, extra, capsys):
     assert any((out / "tb").iterdir()) and any((out / "checkpoints").iterdir())
     results = json.loads((out / "results.json").read_text())
     assert [r["policy"] for r in results["evaluation"]] == ["trained", "model-based", "random"]
-    rows = cli.main(["eval", "--run", str(out), "--episodes", "2"])
+    assert cli.main(["eval", "--run", str(out), "--episodes", "2"]) == 0  # the console script's exit status
+    rows = cli.evaluate_run(out, episodes=2)
     assert rows[0]["policy"] == "trained" and rows[0]["episodes"] == 2
     cli.main(["render", "--run", str(out), "--gif", str(tmp_path / "again.gif")])
     assert (tmp_path / "again.gif").stat().st_size > 1000
