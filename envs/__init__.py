@@ -15,6 +15,8 @@ from .track import TorqueTrackEnv, TorqueTrackVectorEnv
 
 __all__ = [
     "ENV_IDS",
+    "TABLE",
+    "TABLE_DAMPING",
     "ArmEnv",
     "ArmTask",
     "ArmVectorEnv",
@@ -27,6 +29,10 @@ __all__ = [
 ]
 
 TABLE = (0.0, 0.0, -9.81)
+#: Viscous joint damping of the table-top arms (N m s/rad), as geared motors have (MuJoCo's Reacher damps its
+#: joints too): about the inertia each joint moves, stretched out, over 1.3 s (shoulder) to 0.7 s (wrist).
+#: Left alone, the arm comes to rest; learned reaching converges sooner (see the README's training section).
+TABLE_DAMPING = {"planar_2r": (2.0, 0.5), "planar_3r": (3.0, 0.6, 0.1)}
 
 #: id -> (single env class, vector env class, keyword arguments)
 _SPECS = {
@@ -34,12 +40,12 @@ _SPECS = {
     "mr/Reach2R-v0": (
         "reach:ReachEnv",
         "reach:ReachVectorEnv",
-        {"robot": "planar_2r", "robot_kwargs": {"gravity": TABLE}},
+        {"robot": "planar_2r", "robot_kwargs": {"gravity": TABLE}, "damping": TABLE_DAMPING["planar_2r"]},
     ),
     "mr/Reach3R-v0": (
         "reach:ReachEnv",
         "reach:ReachVectorEnv",
-        {"robot": "planar_3r", "robot_kwargs": {"gravity": TABLE}},
+        {"robot": "planar_3r", "robot_kwargs": {"gravity": TABLE}, "damping": TABLE_DAMPING["planar_3r"]},
     ),
     "mr/ReachUR5-v0": ("reach:ReachEnv", "reach:ReachVectorEnv", {"robot": "ur5"}),
     "mr/GoalReachUR5-v0": ("reach:GoalReachEnv", "reach:GoalReachVectorEnv", {"robot": "ur5"}),

@@ -28,7 +28,7 @@ import envs
 
 from .baselines import RandomPolicy, baseline_for, evaluate, table
 
-__all__ = ["ALGOS", "load_hyperparams", "main", "train"]
+__all__ = ["ALGOS", "load_hyperparams", "main", "train", "train_command"]
 
 ALGOS = ("sac", "td3", "ppo")
 HYPERPARAMS = Path(__file__).with_name("hyperparams.toml")
@@ -52,14 +52,38 @@ def load_hyperparams(env_id: str, algo: str, overrides=()) -> dict:
 
 
 def _pairs(items, flag) -> dict:
-    """``key=value`` command-line items with TOML values (``3e-4``, ``true``, ``[64, 64]``, ``"future"``)."""
+    """``key=value`` command-line items with TOML values (``3e-4``, ``true``, ``[64,64]``, ``"future"``; a bare word is a string)."""
     out = {}
     for item in items:
         if "=" not in item:
             raise SystemExit(f"mr-gym: {flag} takes key=value, got {item!r}")
         k, v = item.split("=", 1)
-        out[k.strip()] = _toml(f"x = {v}")["x"]
+        try:
+            out[k.strip()] = _toml(f"x = {v}")["x"]
+        except ValueError:  # a bare word is a string: --hp goal_selection_strategy=future
+            out[k.strip()] = v
     return out
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    return v if isinstance(v, str) else json.dumps(v, separators=(",", ":"))  # one shell word each
+
+
+def train_command(config: dict, out) -> str:
+    """The ``mr-gym train`` line that reproduces a run's ``config.json`` (overrides of the tuned defaults as ``--hp``)."""
+    parts = [f"mr-gym train --env {config['env']} --algo {config['algo']} --timesteps {config['timesteps']}",
+             f"--seed {config['seed']} --out {out}"]  # fmt: skip
+    if config.get("n_envs", 1) != 1:
+        parts.append(f"--n-envs {config['n_envs']}")
+    registered = json.loads(json.dumps(gym.spec(config["env"]).kwargs))  # tuples as lists, like config.json
+    # an env argument equal to the registered default is left out
+    env_kwargs = (config.get("env_kwargs") or {}).items()
+    parts += [f"--env-kwarg {k}={_toml_value(v)}" for k, v in env_kwargs if registered.get(k) != v]
+    defaults = load_hyperparams(config["env"], config["algo"])
+    parts += [f"--hp {k}={_toml_value(v)}" for k, v in config["hyperparams"].items() if defaults.get(k) != v]
+    return " ".join(parts)
 
 
 def _check_env_and_algo(env_id, algo):

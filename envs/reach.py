@@ -176,7 +176,8 @@ class ReachEnv(ArmEnv):
     :mod:`symbolic`; the env integrates them. The agent must bring the tip to a
     target point in the workspace and keep it there. The planar arms
     (``mr/Reach2R-v0``, ``mr/Reach3R-v0``) lie on a table, like MuJoCo's Reacher
-    (gravity along their joint axes does no work); the UR5 works under gravity.
+    (gravity along their joint axes does no work), with damped joints
+    (``envs.TABLE_DAMPING``: left alone, they come to rest); the UR5 works under gravity.
 
     ## Observation Space
     ``Box(float32)`` of ``cos q`` (n), ``sin q`` (n), ``qd / qd_limits`` (n, in

@@ -31,18 +31,17 @@ def planar_2r():
     robot = robots.planar_2r(point_mass=True)
     d = derive(robot)
     _section("Planar 2R arm (the book's point-mass model, L1 = L2 = 1, m1 = m2 = 1, gravity -y)")
-    print("Forward kinematics T(theta) = e^[S1]th1 e^[S2]th2 M   (ch 4, PoE):")
-    sp.pprint(sp.simplify(d.T), use_unicode=True)
-    print("\nSpace Jacobian J_s(theta)   (ch 5):")
-    sp.pprint(sp.simplify(d.Js), use_unicode=True)
-    print("\nBody Jacobian J_b(theta) = Ad_{T_bs} J_s:")
-    sp.pprint(sp.simplify(d.Jb), use_unicode=True)
-    print("\nMass matrix M(theta) = sum_i J_i^T G_i J_i   (ch 8):")
-    sp.pprint(sp.simplify(d.M), use_unicode=True)
-    print("\nGravity torques g(theta) = dU/dtheta:")
-    sp.pprint(sp.simplify(d.g), use_unicode=True)
-    print("\nVelocity-product torques c = thetadot^T Gamma(theta) thetadot:")
-    sp.pprint(sp.simplify(d.c), use_unicode=True)
+    shown = (
+        ("Forward kinematics T(theta) = e^[S1]th1 e^[S2]th2 M   (ch 4, PoE):", d.T),
+        ("Space Jacobian J_s(theta)   (ch 5):", d.Js),
+        ("Body Jacobian J_b(theta) = Ad_{T_bs} J_s:", d.Jb),
+        ("Mass matrix M(theta) = sum_i J_i^T G_i J_i   (ch 8):", d.M),
+        ("Gravity torques g(theta) = dU/dtheta:", d.g),
+        ("Velocity-product torques c = thetadot^T Gamma(theta) thetadot:", d.c),
+    )
+    for k, (title, expr) in enumerate(shown):
+        print(("\n" if k else "") + title)
+        sp.pprint(sp.simplify(expr), use_unicode=True)
 
     x, y = 1.2, 0.8
     sols = ik_planar_2r(x, y, 1.0, 1.0)

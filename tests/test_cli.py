@@ -6,6 +6,7 @@ import json
 
 import pytest
 
+import envs
 from envs import cli
 
 
@@ -42,8 +43,11 @@ def test_train_save_load_eval_render(tmp_path, env_id, algo, extra, capsys):
 
 
 def test_hyperparameters_come_from_the_file_and_the_command_line():
-    hp = cli.load_hyperparams("mr/GoalReachUR5-v0", "sac", ["learning_rate=3e-4", "net_arch=[64, 64]"])
+    hp = cli.load_hyperparams(
+        "mr/GoalReachUR5-v0", "sac", ["learning_rate=3e-4", "net_arch=[64, 64]", "goal_selection_strategy=final"]
+    )
     assert hp["her"] is True and hp["learning_rate"] == 3e-4 and hp["net_arch"] == [64, 64] and hp["gamma"] == 0.95
+    assert hp["goal_selection_strategy"] == "final"  # a bare word is a string
 
 
 @pytest.mark.parametrize(
@@ -85,6 +89,17 @@ def test_a_run_folder_is_never_silently_overwritten(tmp_path):
         cli.main(
             ["train", "--env", "mr/Reach2R-v0", "--algo", "sac", "--timesteps", "200", "--seed", "0", "--out", str(out)]
         )
+    config = json.loads((out / "config.json").read_text())  # the README's commands are rebuilt from config.json
+    config["hyperparams"].update(gamma=0.9, net_arch=[32, 32])
+    config["env_kwargs"] = {"damping": list(envs.TABLE_DAMPING["planar_2r"]), "ctrl_cost": 0.01}
+    again = cli.train_command(config, out)
+    assert "--hp gamma=0.9 --hp net_arch=[32,32]" in again and "--hp learning_rate" not in again
+    assert "--env-kwarg ctrl_cost=0.01" in again and "damping" not in again  # the registered default is left out
+    config["env_kwargs"] = {"ctrl_cost": 0.01}
+    assert cli.train_command(config, out) == again
+    (out / "config.json").write_text(json.dumps(config))
+    with pytest.raises(SystemExit, match="already holds this run"):  # the command reproduces the same config
+        cli.main(again.split()[1:])
     stranger = tmp_path / "stranger"
     stranger.mkdir()
     (stranger / "notes.txt").write_text("mine")
@@ -94,7 +109,7 @@ def test_a_run_folder_is_never_silently_overwritten(tmp_path):
 
 @pytest.mark.slow
 def test_sac_learns_reach2r(tmp_path):
-    """The README's result: SAC reaches >= 90 % success on mr/Reach2R-v0 within 50k steps (about 8 minutes here)."""
+    """The README's result: SAC reaches >= 90 % success on mr/Reach2R-v0 within 50k steps (about an hour on 2 cores)."""
     out = _train(tmp_path, "mr/Reach2R-v0", "sac", 50_000)
     rows = json.loads((out / "results.json").read_text())["evaluation"]
     assert rows[0]["success_rate"] >= 0.9, rows[0]

@@ -139,6 +139,18 @@ def test_rk4_option_and_gravity_compensation():
     assert np.abs(env2.task.q[0] - q0).max() > 0.1  # without compensation it falls
 
 
+@pytest.mark.parametrize("env_id", ["mr/Reach2R-v0", "mr/Reach3R-v0"])
+def test_table_top_arms_come_to_rest_when_released(env_id):
+    """Their joints are damped (envs.TABLE_DAMPING): spun at 3 rad/s and left alone, they stop within the episode."""
+    env = gym.make(env_id)
+    task = env.unwrapped.task
+    np.testing.assert_allclose(task.damping, envs.TABLE_DAMPING[task.robot.name.split("_rod")[0]])
+    env.reset(seed=0, options={"qd": 3.0 * (-1.0) ** np.arange(task.n)})
+    for _ in range(envs.MAX_EPISODE_STEPS):
+        env.step(np.zeros(task.n, np.float32))
+    assert np.abs(task.qd[0]).max() < 0.15 * 3.0
+
+
 def test_velocity_control_is_kinematic():
     env = gym.make("mr/Reach2R-v0", control="velocity").unwrapped
     env.reset(seed=0)
