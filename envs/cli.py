@@ -1,7 +1,7 @@
 """``mr-gym``: train, evaluate and render stable-baselines3 agents on mr-gym's environments.
 
     mr-gym train --env mr/Reach2R-v0 --algo sac --timesteps 50000 --seed 0 --out runs/reach2r-sac
-    mr-gym eval --run runs/reach2r-sac [--episodes 100]
+    mr-gym eval --run runs/reach2r-sac [--episodes 100] [--checkpoint STEPS]
     mr-gym render --run runs/reach2r-sac [--gif runs/reach2r-sac/policy.gif]
     mr-gym demo
 
@@ -248,21 +248,28 @@ def train(args) -> Path:
     return out
 
 
-def _load(run: Path):
+def _load(run: Path, checkpoint: int | None = None):
     import stable_baselines3 as sb3
 
     cfg_path = run / "config.json"
     if not cfg_path.exists() or not (run / "model.zip").exists():
         raise SystemExit(f"mr-gym: {run} holds no trained run (config.json and model.zip)")
+    path = run / "model.zip"
+    if checkpoint is not None:
+        path = run / "checkpoints" / f"model_{checkpoint}_steps.zip"
+        if not path.exists():
+            have = sorted(int(p.stem.split("_")[1]) for p in (run / "checkpoints").glob("model_*_steps.zip"))
+            raise SystemExit(f"mr-gym: {run} has no checkpoint at {checkpoint} steps; it has {have}")
     cfg = json.loads(cfg_path.read_text())
     cls = {"sac": sb3.SAC, "td3": sb3.TD3, "ppo": sb3.PPO}[cfg["algo"]]
     env = make_vec_env(cfg["env"], 1, cfg["seed"], cfg.get("env_kwargs")) if cfg["hyperparams"].get("her") else None
-    return cfg, cls.load(run / "model.zip", env=env)
+    return cfg, cls.load(path, env=env)
 
 
-def evaluate_run(run, episodes: int = 100, seed: int = 0) -> list[dict]:
-    """A trained run folder's policy beside the model-based baseline and a random policy."""
-    cfg, model = _load(Path(run))
+def evaluate_run(run, episodes: int = 100, seed: int = 0, checkpoint: int | None = None) -> list[dict]:
+    """A trained run folder's policy (or its checkpoint after ``checkpoint`` steps) beside the model-based
+    baseline and a random policy."""
+    cfg, model = _load(Path(run), checkpoint)
     return compare(cfg["env"], model, episodes, seed, cfg.get("env_kwargs"))
 
 
@@ -296,6 +303,7 @@ def main(argv=None):
     e.add_argument("--run", required=True)
     e.add_argument("--episodes", type=int, default=100)
     e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--checkpoint", type=int, metavar="STEPS", help="evaluate checkpoints/model_STEPS_steps.zip")
     r = sub.add_parser("render", help="write a GIF of a trained policy")
     r.add_argument("--run", required=True)
     r.add_argument("--gif")
@@ -304,7 +312,7 @@ def main(argv=None):
     if args.cmd == "train":
         train(args)
     elif args.cmd == "eval":
-        print(table(evaluate_run(args.run, args.episodes, args.seed)))
+        print(table(evaluate_run(args.run, args.episodes, args.seed, args.checkpoint)))
     elif args.cmd == "render":
         cfg, model = _load(Path(args.run))
         path = Path(args.gif or Path(args.run) / "policy.gif")

@@ -37,6 +37,10 @@ def test_train_save_load_eval_render(tmp_path, env_id, algo, extra, capsys):
     assert cli.main(["eval", "--run", str(out), "--episodes", "2"]) == 0  # the console script's exit status
     rows = cli.evaluate_run(out, episodes=2)
     assert rows[0]["policy"] == "trained" and rows[0]["episodes"] == 2
+    steps = int(next((out / "checkpoints").glob("model_*_steps.zip")).stem.split("_")[1])
+    assert cli.evaluate_run(out, episodes=1, checkpoint=steps)[0]["episodes"] == 1
+    with pytest.raises(SystemExit, match="no checkpoint at 7 steps"):
+        cli.main(["eval", "--run", str(out), "--checkpoint", "7"])
     cli.main(["render", "--run", str(out), "--gif", str(tmp_path / "again.gif")])
     assert (tmp_path / "again.gif").stat().st_size > 1000
     assert "| trained |" in capsys.readouterr().out
