@@ -35,6 +35,7 @@ __all__ = [
     "end_effector_forces",
     "forward_dynamics",
     "gravity_forces",
+    "identically_zero",
     "inverse_dynamics",
     "mass_matrix",
     "rigid_body_wrench",
@@ -150,6 +151,26 @@ def forward_dynamics(thetalist, dthetalist, taulist, g, Ftip, Mlist, Glist, Slis
 # --------------------------------------------------------------------------- Lagrangian derivation
 def _matrix(rows, cols, entry):
     return se.Matrix([[entry(i, j) for j in range(cols)] for i in range(rows)])
+
+
+def identically_zero(expr, tol: float = 1e-10) -> bool:
+    """Whether a trigonometric-polynomial expression (or every entry of a matrix) is identically zero.
+
+    The equations of motion of a revolute arm (ch 8) are polynomials in ``sin``
+    and ``cos`` of its joint angles and in the speeds; rewriting ``sin``/``cos``
+    as exponentials and expanding leaves a sum of distinct monomials, zero
+    exactly when every coefficient is (below ``tol``: floats such as ``g = 9.81``
+    are inexact). A fraction of the time ``sympy.simplify`` takes, which is also
+    not guaranteed to find zero.
+    """
+    import sympy as sp
+
+    expr = _to_sympy(expr)
+    for e in list(expr) if isinstance(expr, sp.MatrixBase) else [expr]:
+        e = sp.expand(sp.expand(e).rewrite(sp.exp))
+        if e != 0 and max(abs(complex(c)) for c in e.as_coefficients_dict().values()) > tol:
+            return False
+    return True
 
 
 def _to_sympy(x):

@@ -220,6 +220,18 @@ def test_lagrangian_and_newton_euler_agree_symbolically():
     ]:
         for x, y in zip(e, tau):
             assert _is_zero(x - y)
+        assert S.identically_zero(e - tau)  # the notebooks' fast check agrees with this test's own
+
+
+def test_identically_zero_finds_identities_and_rejects_non_identities():
+    a, b, w = sp.symbols("a b w", real=True)
+    assert S.identically_zero(sp.sin(a + b) - sp.sin(a) * sp.cos(b) - sp.cos(a) * sp.sin(b))
+    assert S.identically_zero(sp.Matrix([w**2 * (sp.sin(a) ** 2 + sp.cos(a) ** 2) - w**2, 0]))
+    assert S.identically_zero(9.81 * sp.cos(a) * 0.5 - 4.905 * sp.cos(a))  # float round-off is not a difference
+    assert not S.identically_zero(sp.sin(a) ** 2 - sp.cos(a) ** 2)
+    assert not S.identically_zero(sp.Matrix([0, 1e-6 * sp.cos(b)]))
+    d = S.derive(robots.planar_2r(point_mass=True))
+    assert not S.identically_zero(d.euler_lagrange - d.tau_newton_euler + sp.Matrix([0, d.qd[0] * 1e-3]))
 
 
 @pytest.mark.parametrize("name", ["planar_3r", "ur5"])
