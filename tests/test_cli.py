@@ -115,5 +115,5 @@ def test_a_run_folder_is_never_silently_overwritten(tmp_path):
 def test_sac_learns_reach2r(tmp_path):
     """The README's result: SAC reaches >= 90 % success on mr/Reach2R-v0 within 50k steps (about an hour on 2 cores)."""
     out = _train(tmp_path, "mr/Reach2R-v0", "sac", 50_000)
-    rows = json.loads((out / "results.json").read_text())["evaluation"]
-    assert rows[0]["success_rate"] >= 0.9, rows[0]
+    rows = cli.evaluate_run(out, episodes=100)  # the README's 100 seeded episodes
+    assert rows[0]["policy"] == "trained" and rows[0]["success_rate"] >= 0.9, rows[0]
