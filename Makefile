@@ -18,14 +18,14 @@ $(VENV)/.installed-%: pyproject.toml
 	touch $@
 
 demo: $(VENV)/.installed-dev
-	$(PY) -m envs.demo
+	$(PY) -m mr_gym.envs.demo
 
 test: $(VENV)/.installed-dev
 	$(PY) -m pytest -q -n 2
 
 lint: $(VENV)/.installed-dev
-	$(VENV)/bin/ruff check symbolic envs tests benchmarks
-	$(VENV)/bin/ruff format --check symbolic envs tests benchmarks
+	$(VENV)/bin/ruff check mr_gym symbolic envs tests benchmarks
+	$(VENV)/bin/ruff format --check mr_gym symbolic envs tests benchmarks
 
 notebooks: $(VENV)/.installed-dev
 	$(VENV)/bin/jupyter lab notebooks/

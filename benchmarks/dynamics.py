@@ -11,25 +11,23 @@ import os
 import subprocess
 import sys
 import tempfile
-from pathlib import Path
 
 import modern_robotics as mr
 import numpy as np
 import pinocchio as pin
 
-from symbolic import compile_model, robots
-from symbolic.interop import to_pinocchio
+from mr_gym.symbolic import compile_model, robots
+from mr_gym.symbolic.interop import to_pinocchio
 
 try:
     from benchmarks._timing import per_call_us, table
 except ImportError:
     from _timing import per_call_us, table
 
-ROOT = Path(__file__).resolve().parents[1]
 BUILD = """
 import json, sys, time
 t0 = time.perf_counter()
-from symbolic import compile_model, robots
+from mr_gym.symbolic import compile_model, robots
 m = compile_model(robots.ur5(), progress=False)
 t1 = time.perf_counter()
 m.forward_dynamics([0.0] * 6, [0.0] * 6, [0.0] * 6)  # loads that kernel from numba's cache
@@ -40,15 +38,18 @@ sys.stdout.write(json.dumps({"seconds": t1 - t0, "first_call": time.perf_counter
 def build_times() -> dict:
     """Cold (fresh cache: derive + generate + numba) and warm (import + load) in fresh processes."""
     with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, MR_GYM_CACHE=cache, PYTHONPATH=str(ROOT))
+        env = dict(os.environ, MR_GYM_CACHE=cache)
         out = {}
-        for kind in ("cold", "warm"):
-            p = subprocess.run([sys.executable, "-c", BUILD], env=env, capture_output=True, text=True, check=True)
+        for kind in ("cold", "warm"):  # fresh processes outside the repository: the installed package
+            p = subprocess.run(
+                [sys.executable, "-c", BUILD], env=env, cwd=cache, capture_output=True, text=True, check=True
+            )
             out[kind] = json.loads(p.stdout)
     return out
 
 
-def run(batch: int = 1024) -> tuple[str, dict]:
+def run(batch: int = 1024) -> tuple[str, str, dict]:
+    """The dynamics table, the build-time line, and the measured numbers."""
     r = robots.ur5()
     m = compile_model(r, progress=False)
     pm = to_pinocchio(r)
@@ -112,15 +113,17 @@ def run(batch: int = 1024) -> tuple[str, dict]:
     )
     bt = build_times()
     res["build"] = bt
-    text = (
-        "UR5, one state per call unless stated (microseconds, best of 5):\n\n"
-        + table(["quantity", "mr-gym", "pinocchio", "Modern Robotics lib", "mr-gym / pinocchio", "lib / mr-gym"], rows)
-        + f"\n\nUR5 cold derive + compile (fresh cache, new process, `import` to model ready): {bt['cold']['seconds']:.1f} s; "
+    text = "UR5, one state per call unless stated (microseconds, best of 5):\n\n" + table(
+        ["quantity", "mr-gym", "pinocchio", "Modern Robotics lib", "mr-gym / pinocchio", "lib / mr-gym"], rows
+    )
+    build = (
+        f"UR5 cold derive + compile (fresh cache, new process, `import` to model ready): {bt['cold']['seconds']:.1f} s; "
         f"warm load from cache (new process, `import` to model ready): {bt['warm']['seconds']:.2f} s, "
         f"{bt['warm']['first_call']:.2f} s including the first forward-dynamics call."
     )
-    return text, res
+    return text, build, res
 
 
 if __name__ == "__main__":
-    print(run()[0])
+    text, build, _ = run()
+    print(text + "\n\n" + build)

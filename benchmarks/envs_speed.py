@@ -10,7 +10,7 @@ import time
 import gymnasium as gym
 import numpy as np
 
-import envs  # noqa: F401
+from mr_gym import envs  # noqa: F401
 
 try:
     from benchmarks._timing import table
@@ -51,21 +51,26 @@ def vector_steps_per_s(env_id: str, num_envs: int = 1024, steps: int = 200, **kw
     return best
 
 
-def run() -> str:
+def run() -> tuple[str, dict]:
+    """The throughput table and the measured ratios to Reacher-v5."""
     ref = single_steps_per_s("Reacher-v5")
     ref_vec = vector_steps_per_s("Reacher-v5", num_envs=8, steps=1000, vectorization_mode="sync")
     rows = [["MuJoCo Reacher-v5, `gymnasium.make`", f"{ref:,.0f}", "1.0", "reference"]]
     rows.append(["MuJoCo Reacher-v5, `make_vec` sync, 8 envs", f"{ref_vec:,.0f}", f"{ref_vec / ref:.1f}", ""])
+    ratios = {}
     for env_id, target in (("mr/Reach2R-v0", 3), ("mr/ReachUR5-v0", 2), ("mr/TorqueTrackUR5-v0", None)):
         s = single_steps_per_s(env_id)
+        ratios[env_id] = s / ref
         rows.append([f"{env_id}, `gymnasium.make`", f"{s:,.0f}", f"{s / ref:.1f}", f">= {target}" if target else ""])
     for env_id, target in (("mr/Reach2R-v0", 100), ("mr/ReachUR5-v0", 30)):
         s = vector_steps_per_s(env_id)
+        ratios[f"{env_id} x1024"] = s / ref
         rows.append([f"{env_id}, native vector env, 1024 envs", f"{s:,.0f}", f"{s / ref:.0f}", f">= {target}"])
-    return "Environment steps per second (random actions, best of 3):\n\n" + table(
+    text = "Environment steps per second (random actions, best of 3):\n\n" + table(
         ["environment", "steps/s", "ratio to Reacher-v5", "target"], rows
     )
+    return text, ratios
 
 
 if __name__ == "__main__":
-    print(run())
+    print(run()[0])

@@ -12,8 +12,8 @@ import time
 import modern_robotics as mr
 import numpy as np
 
-import symbolic as S
-from symbolic import robots
+import mr_gym.symbolic as S
+from mr_gym.symbolic import robots
 
 try:
     from benchmarks._timing import table
@@ -21,7 +21,7 @@ except ImportError:  # run as a script
     from _timing import table
 
 
-def run(targets: int = 1000, seed: int = 0) -> str:
+def run(targets: int = 1000, seed: int = 0) -> tuple[str, dict]:
     r = robots.ur5()
     Blist = mr.Adjoint(mr.TransInv(r.M)) @ r.Slist
     rng = np.random.default_rng(seed)
@@ -38,6 +38,7 @@ def run(targets: int = 1000, seed: int = 0) -> str:
     rows.append(
         ["mr-gym `ikin` (tol 1e-7)", f"{100 * np.mean(ok):.1f} %", f"{np.median(its):.0f}", f"{dt * 1e3:.1f} ms"]
     )
+    measured = {"ikin_solved": float(np.mean(ok)), "ikin_ms": dt * 1e3}
     for label, solve in (
         ("library `IKinBody` (20 iterations, tol 1e-3)", lambda T, g: mr.IKinBody(Blist, r.M, T, g, 1e-3, 1e-3)),
         (
@@ -50,16 +51,18 @@ def run(targets: int = 1000, seed: int = 0) -> str:
             ok.append(solve(T, g)[1])
         dt = (time.perf_counter() - t0) / targets
         rows.append([label, f"{100 * np.mean(ok):.1f} %", "-", f"{dt * 1e3:.1f} ms"])
-    return f"UR5 IK, {targets} random reachable targets, uniformly random initial guesses (seed {seed}):\n\n" + table(
+    text = f"UR5 IK, {targets} random reachable targets, uniformly random initial guesses (seed {seed}):\n\n" + table(
         ["solver", "solved", "median iterations", "time per solve"], rows
     )
+    return text, measured
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--targets", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=0)
-    print(run(ap.parse_args().targets, ap.parse_args().seed))
+    args = ap.parse_args()
+    print(run(args.targets, args.seed)[0])
 
 
 if __name__ == "__main__":

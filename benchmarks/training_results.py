@@ -18,7 +18,7 @@ import json
 import shutil
 from pathlib import Path
 
-from envs.cli import train_command
+from mr_gym.envs.training import train_command
 
 
 def row(run: Path) -> str:

@@ -1,7 +1,8 @@
 """mr-gym's Gymnasium environments, registered on import under the namespace ``mr``.
 
-``gymnasium.make("envs:mr/Reach2R-v0")`` works without importing this first;
-``gymnasium.make_vec("mr/ReachUR5-v0", num_envs=1024)`` builds the native
+``gymnasium.make("mr_gym:mr/Reach2R-v0")`` works in any process, without importing
+this first (Gymnasium imports the module before the id);
+``gymnasium.make_vec("mr_gym:mr/ReachUR5-v0", num_envs=1024)`` builds the native
 batched environment.
 """
 
@@ -10,7 +11,9 @@ from __future__ import annotations
 import gymnasium as gym
 
 from .core import ArmEnv, ArmTask, ArmVectorEnv
+from .layout import ObsLayout
 from .reach import GoalReachEnv, GoalReachVectorEnv, ReachEnv, ReachVectorEnv
+from .sim import SimSpec
 from .track import TorqueTrackEnv, TorqueTrackVectorEnv
 
 __all__ = [
@@ -22,8 +25,10 @@ __all__ = [
     "ArmVectorEnv",
     "GoalReachEnv",
     "GoalReachVectorEnv",
+    "ObsLayout",
     "ReachEnv",
     "ReachVectorEnv",
+    "SimSpec",
     "TorqueTrackEnv",
     "TorqueTrackVectorEnv",
 ]
@@ -59,8 +64,8 @@ for _id, (_single, _vector, _kwargs) in _SPECS.items():
     if _id not in gym.registry:
         gym.register(
             id=_id,
-            entry_point=f"envs.{_single}",
-            vector_entry_point=f"envs.{_vector}",
+            entry_point=f"{__name__}.{_single}",
+            vector_entry_point=f"{__name__}.{_vector}",
             max_episode_steps=MAX_EPISODE_STEPS,
             kwargs=_kwargs,
         )

@@ -8,7 +8,7 @@
   (ch 11, eq 11.35), ``h = c + g`` from the compiled model.
 - :class:`RandomPolicy`: uniform actions, the floor any learner must beat.
 
-``python -m envs.baselines`` evaluates all three on every registered env over
+``python -m mr_gym.envs.baselines`` evaluates all three on every registered env over
 100 seeded episodes and prints a table.
 """
 
@@ -31,7 +31,7 @@ def _to_action(task, tau):
 
 
 class ResolvedRateReacher:
-    """Resolved-rate reaching for :class:`envs.ReachEnv` / :class:`envs.GoalReachEnv` (either control mode)."""
+    """Resolved-rate reaching for :class:`mr_gym.envs.ReachEnv` / :class:`mr_gym.envs.GoalReachEnv` (either control mode)."""
 
     def __init__(self, env, kp: float = 4.0, kv: float = 25.0, damping: float = 1e-3):
         self.task = env.unwrapped.task
@@ -52,12 +52,12 @@ class ResolvedRateReacher:
         if t.control == "velocity":
             return np.clip(qd_des / t.qd_limits, -1, 1).astype(np.float32)
         qdd = self.kv * (qd_des - qd)
-        tau = t.model.mass_matrix(q) @ qdd + t.model.bias_forces(q, qd) + t.damping * qd
+        tau = t.model.mass_matrix(q) @ qdd + t.model.bias_forces(q, qd) + t.sim.damping * qd
         return _to_action(t, tau)
 
 
 class ComputedTorqueTracker:
-    """Computed-torque PID tracking for :class:`envs.TorqueTrackEnv` (ch 11.4)."""
+    """Computed-torque PID tracking for :class:`mr_gym.envs.TorqueTrackEnv` (ch 11.4)."""
 
     def __init__(self, env, kp: float = 100.0, ki: float = 10.0, kd: float = 20.0):
         self.task = env.unwrapped.task
@@ -76,7 +76,7 @@ class ComputedTorqueTracker:
         ed = qd_ref - qd
         self.integral += e * t.dt
         qdd = qdd_ref + self.kp * e + self.ki * self.integral + self.kd * ed
-        tau = t.model.mass_matrix(q) @ qdd + t.model.bias_forces(q, qd) + t.damping * qd
+        tau = t.model.mass_matrix(q) @ qdd + t.model.bias_forces(q, qd) + t.sim.damping * qd
         return _to_action(t, tau)
 
 
@@ -152,7 +152,7 @@ def table(rows) -> str:
 
 
 def main(argv=None):
-    import envs
+    from mr_gym import envs
 
     ap = argparse.ArgumentParser(description="Evaluate the model-based baselines and a random policy.")
     ap.add_argument("--env", nargs="*", default=list(envs.ENV_IDS))

@@ -1,7 +1,7 @@
 """The machinery every mr-gym environment shares.
 
 A *task* (:class:`ArmTask`) holds a batch of ``B`` arms and everything about
-them: the compiled model from :mod:`symbolic`, the joint state ``(B, n)``, the
+them: the compiled model from :mod:`mr_gym.symbolic`, the joint state ``(B, n)``, the
 integrator, action scaling, instability checks and the task's observations
 and rewards. The single environment (:class:`ArmEnv`) is a task with
 ``B = 1``; the native vector environment (:class:`ArmVectorEnv`) is the same
@@ -15,7 +15,8 @@ MuJoCo's default, with ``substeps`` per control step: one dynamics evaluation
 per substep, stable at the default step for every shipped robot because the
 arms have no stiff elements and their joint damping is small against
 ``inertia / substep`` (checked in the tests by long random-action rollouts).
-``integrator="rk4"`` is available for accuracy. Joint speeds are limited to the
+``integrator="rk4"`` is available for accuracy. These settings are a
+:class:`~mr_gym.envs.sim.SimSpec` whose defaults come from the robot's own data. Joint speeds are limited to the
 robot's ``qd_limits`` (a speed limiter, as real controllers have), which also
 bounds the observations. Velocity control (``control="velocity"``) is
 kinematic: ``q += qd dt`` with ``qd = action * qd_limits``.
@@ -32,45 +33,35 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from symbolic import compile_model, robots
-from symbolic.robots import Robot
+from mr_gym.symbolic import compile_model, robots
+from mr_gym.symbolic.robots import Robot
 
 from . import kernels
+from .sim import SimSpec
 
-__all__ = ["DEFAULTS", "ArmEnv", "ArmTask", "ArmVectorEnv", "resolve_robot"]
-
-#: Per-robot physics defaults: control step, substeps, joint damping (N m s/rad).
-DEFAULTS = {
-    "planar_2r": dict(dt=0.02, substeps=2, damping=0.05),
-    "planar_3r": dict(dt=0.02, substeps=2, damping=0.05),
-    "ur5": dict(dt=0.02, substeps=2, damping=(1.0, 1.0, 1.0, 0.1, 0.1, 0.1)),
-}
+__all__ = ["UNSTABLE", "ArmEnv", "ArmTask", "ArmVectorEnv", "resolve_robot"]
 
 
 def resolve_robot(robot, robot_kwargs=None) -> Robot:
-    """A :class:`~symbolic.robots.Robot` from itself or a shipped name (``"planar_2r"``, ``"planar_3r"``, ``"ur5"``),
-    built with ``robot_kwargs`` (e.g. ``{"gravity": (0, 0, -9.81)}`` for a table-top planar arm)."""
+    """A :class:`~mr_gym.symbolic.robots.Robot` from itself or a shipped name (``"planar_2r"``, ``"planar_3r"``,
+    ``"ur5"``), built with ``robot_kwargs`` (e.g. ``{"gravity": (0, 0, -9.81)}`` for a table-top planar arm)."""
     if isinstance(robot, Robot):
         return robot
-    if robot in robots.ROBOTS:
+    if isinstance(robot, str) and robot in robots.ROBOTS:
         return robots.ROBOTS[robot](**(robot_kwargs or {}))
     raise ValueError(f"robot must be a Robot or one of {sorted(robots.ROBOTS)}; got {robot!r}")
-
-
-def _defaults_for(robot: Robot) -> dict:
-    for key, vals in DEFAULTS.items():
-        if robot.name.startswith(key):
-            return vals
-    return dict(dt=0.02, substeps=4, damping=0.0)
 
 
 class ArmTask:
     """A batch of ``num`` arms and one task on them (subclasses define the task).
 
     The physics and the task's observations and rewards run in fused numba
-    kernels (:mod:`envs.kernels`) writing into preallocated buffers. Subclasses
-    set ``single_observation_space``, ``info_keys`` and implement
-    :meth:`_sample` and :meth:`_compute`.
+    kernels (:mod:`mr_gym.envs.kernels`) writing into preallocated buffers.
+    The simulation settings are one :class:`~mr_gym.envs.sim.SimSpec`
+    (``sim=``, or its fields ``dt``, ``substeps``, ``integrator``, ``damping``
+    one by one; unset fields come from the robot). Subclasses set ``layout``
+    (an :class:`~mr_gym.envs.layout.ObsLayout`), ``single_observation_space``
+    and ``info_keys``, and implement :meth:`_sample` and :meth:`_compute`.
     """
 
     name = "arm"
@@ -83,9 +74,10 @@ class ArmTask:
         robot="planar_2r",
         *,
         control: str = "torque",
+        sim: SimSpec | None = None,
         dt: float | None = None,
         substeps: int | None = None,
-        integrator: str = "euler",
+        integrator: str | None = None,
         damping=None,
         gravity_compensation: bool = False,
         ctrl_cost: float = 1e-3,
@@ -93,22 +85,21 @@ class ArmTask:
     ):
         self.robot = resolve_robot(robot, robot_kwargs)
         self.model = compile_model(self.robot, progress=True)
-        d = _defaults_for(self.robot)
         self.num = int(num)
         if self.num < 1:
             raise ValueError(f"num_envs must be at least 1; got {num!r}")
         if control not in ("torque", "velocity"):
             raise ValueError(f"control must be 'torque' or 'velocity'; got {control!r}")
-        if integrator not in ("euler", "rk4"):
-            raise ValueError(f"integrator must be 'euler' or 'rk4'; got {integrator!r}")
+        fields = {"dt": dt, "substeps": substeps, "integrator": integrator, "damping": damping}
+        if sim is None:
+            sim = SimSpec.for_robot(self.robot, **fields)
+        elif any(v is not None for v in fields.values()):
+            raise ValueError("pass either sim= or its fields (dt, substeps, integrator, damping), not both")
+        elif not isinstance(sim, SimSpec) or sim.damping.shape != (self.robot.n,):
+            raise ValueError(f"sim must be a SimSpec with one damping value a joint ({self.robot.n}); got {sim!r}")
+        self.sim = sim
         self.control = control
-        self.dt = float(d["dt"] if dt is None else dt)
-        self.substeps = int(d["substeps"] if substeps is None else substeps)
-        if not (self.dt > 0 and self.substeps >= 1):
-            raise ValueError(f"dt must be positive and substeps at least 1; got dt={dt!r}, substeps={substeps!r}")
-        self.integrator = integrator
         n = self.n = self.robot.n
-        self.damping = np.broadcast_to(np.asarray(d["damping"] if damping is None else damping, float), (n,)).copy()
         self.gravity_compensation = bool(gravity_compensation)
         self.ctrl_cost = float(ctrl_cost)
         self.tau_limits = self.robot.tau_limits.copy()
@@ -122,8 +113,14 @@ class ArmTask:
         self.a = np.zeros((self.num, n))  # the last clipped action
         self.out = np.zeros((self.num, len(self.info_keys) + 2))
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n,), np.float32)
-        self._physics = kernels.physics_kernel(self.model, parallel=self.num >= kernels.PARALLEL_MIN_BATCH)
-        self._method = {"euler": 0, "rk4": 1}[integrator]
+        self.parallel = self.num >= kernels.PARALLEL_MIN_BATCH
+        self._physics = kernels.physics_kernel(self.model, parallel=self.parallel)
+
+    # the simulation settings, read from the spec
+    dt = property(lambda self: self.sim.dt, doc="Seconds a control step.")
+    substeps = property(lambda self: self.sim.substeps, doc="Integrator steps a control step.")
+    integrator = property(lambda self: self.sim.integrator, doc="``'euler'`` (semi-implicit) or ``'rk4'``.")
+    damping = property(lambda self: self.sim.damping, doc="Viscous joint damping, ``(n,)``.")
 
     # ----- what subclasses provide
     single_observation_space: gym.Space
@@ -135,8 +132,12 @@ class ArmTask:
         """Fill ``self.obs`` and ``self.out`` (reward, info columns, success) from the state and ``self.a``."""
         raise NotImplementedError
 
-    def _alloc_obs(self, dim):
-        self.obs = np.zeros((self.num, dim), np.float32)
+    def render_targets(self, i: int) -> dict:
+        """What the renderer draws beside arm ``i`` (``"target"`` point, ``"reference"`` configuration)."""
+        return {}
+
+    def _alloc_obs(self):
+        self.obs = np.zeros((self.num, self.layout.size), np.float32)
 
     # ----- physics
     def advance(self, action) -> None:
@@ -148,13 +149,14 @@ class ArmTask:
                     f"action must have shape {(self.n,) if self.num == 1 else self.a.shape}; got {a.shape}"
                 )
         self.a[...] = a
+        sim = self.sim
         bad = self._physics(
-            self.q, self.qd, self.a, self.tau_limits, self.qd_limits, self.damping, self.wrap, self.dt,
-            self.substeps, self._method, self.control == "velocity", self.gravity_compensation, self.unstable,
+            self.q, self.qd, self.a, self.tau_limits, self.qd_limits, sim.damping, self.wrap, sim.dt,
+            sim.substeps, sim.method, self.control == "velocity", self.gravity_compensation, self.unstable,
         )  # fmt: skip
         if bad:
             raise ValueError(f"action contains NaN or infinite entries ({bad})")
-        self.t += self.dt
+        self.t += sim.dt
 
     # ----- the API the envs call
     def reset(self, idx, rngs, options=None) -> None:
@@ -172,6 +174,7 @@ class ArmTask:
         return self.out[:, 0].copy(), self.unstable.copy()
 
     def observe(self):
+        """The observations of every arm, copied."""
         return self.obs.copy()
 
     def info(self, i=None) -> dict:
@@ -189,12 +192,13 @@ class ArmTask:
             d["reason"] = UNSTABLE
         return d
 
-    def ee_position(self):
-        """End-effector positions ``(B, 3)`` from the compiled forward kinematics."""
-        return self.model.fk(self.q)[:, :3, 3]
-
 
 UNSTABLE = "unstable: the integration left the finite numbers; the last finite state is kept"
+
+
+def _check_render_mode(render_mode, modes):
+    if render_mode is not None and render_mode not in modes:
+        raise ValueError(f"render_mode must be one of {modes} or None; got {render_mode!r}")
 
 
 class ArmEnv(gym.Env):
@@ -204,8 +208,7 @@ class ArmEnv(gym.Env):
     task_class: type[ArmTask] = ArmTask
 
     def __init__(self, render_mode: str | None = None, **kwargs):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None; got {render_mode!r}")
+        _check_render_mode(render_mode, self.metadata["render_modes"])
         self.task = self.task_class(num=1, **kwargs)
         self.render_mode = render_mode
         self.observation_space = self.task.single_observation_space
@@ -249,78 +252,147 @@ class ArmEnv(gym.Env):
             self._renderer.close()
             self._renderer = None
 
-    # the compiled model does not pickle as closures would; the task pickles as its arguments
+    # the renderer holds a window; the task pickles as its arrays and its robot
     def __getstate__(self):
         d = self.__dict__.copy()
         d["_renderer"] = None
         return d
 
 
-class ArmVectorEnv(VectorEnv):
-    """``num_envs`` arms stepped together by the compiled batch kernels (next-step autoreset).
+def _autoreset_mode(mode) -> AutoresetMode:
+    if isinstance(mode, AutoresetMode):
+        return mode
+    for m in AutoresetMode:
+        if isinstance(mode, str) and mode.lower().replace("_", "") in (
+            m.value.lower(),
+            m.name.lower().replace("_", ""),
+        ):
+            return m
+    raise ValueError(f"autoreset_mode must be one of {[m.name for m in AutoresetMode]}; got {mode!r}")
 
-    Equal, step for step, to ``num_envs`` single environments seeded ``seed, seed + 1, ...``
-    in a ``SyncVectorEnv``: the same task code runs both.
+
+class ArmVectorEnv(VectorEnv):
+    """``num_envs`` arms stepped together by the compiled batch kernels.
+
+    Speaks all three of Gymnasium's autoreset modes (``autoreset_mode=``, also through
+    ``gymnasium.make_vec``): ``NEXT_STEP`` (the default: a sub-env that ended is reset by the
+    next ``step``, which ignores its action), ``SAME_STEP`` (reset in the step that ends it; its
+    last observation and info in ``info["final_obs"]`` / ``info["final_info"]``) and ``DISABLED``
+    (the caller resets with ``reset(options={"reset_mask": mask})``). Equal, step for step, to
+    ``num_envs`` single environments seeded ``seed, seed + 1, ...`` in a ``SyncVectorEnv`` of the
+    same mode: the same task code runs both. ``render()`` draws every sub-env.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50, "autoreset_mode": AutoresetMode.NEXT_STEP}
     task_class: type[ArmTask] = ArmTask
 
     def __init__(
-        self, num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None, **kwargs
+        self,
+        num_envs: int = 1,
+        max_episode_steps: int | None = None,
+        render_mode: str | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        **kwargs,
     ):
+        _check_render_mode(render_mode, self.metadata["render_modes"])
+        self.autoreset_mode = _autoreset_mode(autoreset_mode)
         self.task = self.task_class(num=num_envs, **kwargs)
         self.num_envs = self.task.num
         self.max_episode_steps = max_episode_steps
         self.render_mode = render_mode
+        self.metadata = dict(self.metadata, autoreset_mode=self.autoreset_mode, render_fps=round(1 / self.task.dt))
         self.single_observation_space = self.task.single_observation_space
         self.single_action_space = self.task.action_space
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
         self._steps = np.zeros(self.num_envs, dtype=np.int64)
-        self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._ended = np.zeros(self.num_envs, dtype=bool)  # sub-envs whose episode ended in the last step
         self._renderer = None
 
+    def _reset_arms(self, idx, options=None):
+        self.task.reset(idx, self._rngs, options)
+        self._steps[idx] = 0
+        self._ended[idx] = False
+
     def reset(self, *, seed=None, options=None):
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
+        if mask is None:
+            mask = np.ones(self.num_envs, bool)
+        elif not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (self.num_envs,)):
+            raise ValueError(f"options['reset_mask'] must be a bool array of shape ({self.num_envs},); got {mask!r}")
         if seed is not None:
-            seeds = seed if isinstance(seed, (list, tuple)) else [seed + i for i in range(self.num_envs)]
-            self._rngs = [seeding.np_random(s)[0] for s in seeds]
-        self.task.reset(range(self.num_envs), self._rngs, options)
-        self._steps[:] = 0
-        self._autoreset[:] = False
-        return self.task.observe(), self._vector_info(self.task.info())
+            seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, (int, np.integer)) else list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed must be an int or a list of {self.num_envs} seeds; got {len(seeds)} seeds")
+            for i in np.flatnonzero(mask):
+                if seeds[i] is not None:
+                    self._rngs[i] = seeding.np_random(int(seeds[i]))[0]
+        self._reset_arms(np.flatnonzero(mask), options or None)
+        return self.task.observe(), self._vector_info(self.task.info(), mask)
 
     def step(self, actions):
-        was_done = self._autoreset.copy()
+        mode = self.autoreset_mode
+        if mode is AutoresetMode.DISABLED and self._ended.any():
+            raise ValueError(
+                f"sub-envs {np.flatnonzero(self._ended).tolist()} ended; with autoreset_mode DISABLED reset them "
+                "with reset(options={'reset_mask': mask}) before stepping again"
+            )
+        restart = self._ended.copy() if mode is AutoresetMode.NEXT_STEP else None
         reward, terminated = self.task.step(actions)
         self._steps += 1
         truncated = np.zeros(self.num_envs, bool)
         if self.max_episode_steps is not None:
             truncated = (self._steps >= self.max_episode_steps) & ~terminated
-        if was_done.any():  # next-step autoreset: these ignore the action and start afresh
-            idx = np.flatnonzero(was_done)
-            self.task.reset(idx, self._rngs, None)  # recomputes every observation; stepped ones are unchanged
-            self._steps[idx] = 0
-            reward[idx] = 0.0
-            terminated[idx] = False
-            truncated[idx] = False
-        self._autoreset = terminated | truncated
-        return self.task.observe(), reward, terminated, truncated, self._vector_info(self.task.info())
+        final = {}
+        if restart is not None and restart.any():  # next step: these ignore the action and start afresh
+            self._reset_arms(np.flatnonzero(restart))  # recomputes every observation; stepped ones are unchanged
+            reward[restart] = 0.0
+            terminated[restart] = False
+            truncated[restart] = False
+        ended = terminated | truncated
+        if mode is AutoresetMode.SAME_STEP and ended.any():
+            final = self._final(ended)
+            self._reset_arms(np.flatnonzero(ended))
+        else:
+            self._ended = ended
+        info = self._vector_info(self.task.info(), np.ones(self.num_envs, bool))
+        info.update(final)
+        return self.task.observe(), reward, terminated, truncated, info
 
-    def _vector_info(self, info):
+    def _final(self, ended) -> dict:
+        """``final_obs`` / ``final_info`` of the sub-envs that ended, in ``SyncVectorEnv``'s layout."""
+        obs = self.task.observe()
+        final_obs = np.empty(self.num_envs, dtype=object)
+        for i in np.flatnonzero(ended):
+            final_obs[i] = {k: v[i] for k, v in obs.items()} if isinstance(obs, dict) else obs[i]
+        return {
+            "final_obs": final_obs,
+            "_final_obs": ended.copy(),
+            "final_info": self._vector_info(self.task.info(), ended),
+            "_final_info": ended.copy(),
+        }
+
+    @staticmethod
+    def _vector_info(info, mask) -> dict:
+        """Gymnasium's vector info: each key's array beside a ``_key`` mask of the sub-envs it holds for."""
         out = {}
         for k, v in info.items():
             out[k] = v
-            out[f"_{k}"] = np.ones(self.num_envs, bool) if k != "reason" else v != ""
+            out[f"_{k}"] = mask & (v != "") if k == "reason" else mask.copy()
         return out
 
     def render(self):
+        """One ``uint8`` frame a sub-env (a tuple, as ``SyncVectorEnv`` returns), with ``render_mode="rgb_array"``."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' to make_vec")
+            return None
         from .render import Renderer
 
         if self._renderer is None:
             self._renderer = Renderer(self.task.robot)
-        return self._renderer.draw(self.task.q[0], self.task.render_targets(0))
+        return tuple(self._renderer.draw(self.task.q[i], self.task.render_targets(i)) for i in range(self.num_envs))
 
     def close_extras(self, **kwargs):
         self._renderer = None

@@ -1,4 +1,4 @@
-"""The main job (``make demo``): the symbolic and compiled models (``symbolic.demo``), then the
+"""The main job (``make demo``): the symbolic and compiled models (``mr_gym.symbolic.demo``), then the
 environments on top of them: one episode of each driven by its model-based controller,
 the same task with random actions, and the simulation speed.
 """
@@ -10,9 +10,9 @@ import time
 import gymnasium as gym
 import numpy as np
 
-import envs
-from envs.baselines import RandomPolicy, baseline_for, evaluate
-from symbolic import demo as symbolic_demo
+from mr_gym import envs
+from mr_gym.envs.baselines import RandomPolicy, baseline_for, evaluate
+from mr_gym.symbolic import demo as symbolic_demo
 
 
 def main():
@@ -35,7 +35,7 @@ def main():
         venv.step(act)
     rate = 50 * 1024 / (time.perf_counter() - t0)
     print(f"\nmr/ReachUR5-v0 as a native vector env of 1024 arms: {rate:,.0f} steps/s")
-    print("Animations of each env: python -m envs.gifs (written to docs/gifs/)")
+    print("Animations of each env: python -m mr_gym.envs.gifs (written to docs/gifs/)")
 
 
 if __name__ == "__main__":

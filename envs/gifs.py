@@ -1,6 +1,6 @@
 """Write an animated GIF of one episode of each environment, driven by its model-based baseline.
 
-    python -m envs.gifs [--out docs/gifs] [--size 240]
+    python -m mr_gym.envs.gifs [--out docs/gifs] [--size 240]
 
 The README shows these; the frames come from ``render_mode="rgb_array"`` (headless).
 """
@@ -14,8 +14,8 @@ import gymnasium as gym
 import numpy as np
 from PIL import Image
 
-import envs
-from envs.baselines import baseline_for
+from mr_gym import envs
+from mr_gym.envs.baselines import baseline_for
 
 
 def episode_frames(env_id: str, seed: int = 0, every: int = 2, policy_factory=baseline_for, env_kwargs=None):

@@ -1,8 +1,10 @@
 """Fused numba kernels that step a batch of arms and compute the tasks' observations and rewards.
 
 Each kernel is built around one compiled model's own kernels (``step_work``,
-``fk_1``, ``gravity_forces_1`` from :mod:`symbolic.codegen`), so a whole
-environment step stays in machine code. They are closures over those
+``fk_1``, ``gravity_forces_1``: :attr:`CompiledModel.kernels
+<mr_gym.symbolic.compiler.CompiledModel.kernels>`), so a whole environment step
+stays in machine code. The task kernels write each observation field at the
+offset its :class:`~mr_gym.envs.layout.ObsLayout` declares (the ``off`` argument). They are closures over those
 dispatchers, compiled once per process and robot (about half a second) and
 kept in :data:`_BUILT`.
 """
@@ -15,7 +17,16 @@ import numba
 import numpy as np
 from numba import njit
 
-__all__ = ["PARALLEL_MIN_BATCH", "physics_kernel", "quintic", "reach_kernel", "track"]
+__all__ = [
+    "PARALLEL_MIN_BATCH",
+    "REACH_FIELDS",
+    "TRACK_FIELDS",
+    "offsets",
+    "physics_kernel",
+    "quintic",
+    "reach_kernel",
+    "track",
+]
 
 _BUILT: dict = {}
 
@@ -54,8 +65,8 @@ def physics_kernel(model, parallel: bool = False):
     key = ("physics", str(model.source_path), parallel)
     if key in _BUILT:
         return _BUILT[key]
-    step_work = model._fn("step_work")
-    grav1 = model._fn("gravity_forces_1")
+    step_work = model.kernels.step_work
+    grav1 = model.kernels.gravity_forces_1
 
     @njit(nogil=True)
     def arms(lo, hi, q, qd, a, tau_lim, qd_lim, damping, wrap, dt, substeps, method, velocity, gravity_comp, unstable):
@@ -115,36 +126,48 @@ def physics_kernel(model, parallel: bool = False):
     return physics
 
 
+#: the reaching layout's fields, in the order of the kernels' ``off`` argument
+REACH_FIELDS = ("cos_q", "sin_q", "qd", "tip", "target", "error")
+#: the tracking layout's fields, in the order of :func:`track`'s ``off`` argument
+TRACK_FIELDS = ("cos_q", "sin_q", "qd", "error", "velocity_error", "phase")
+
+
+def offsets(layout, fields) -> np.ndarray:
+    """The start of each of ``fields`` in ``layout``, as the kernels' ``off`` argument."""
+    return np.array([layout.start(f) for f in fields], dtype=np.int64)
+
+
 def reach_kernel(model, dims, parallel: bool = False):
-    """``reach(q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, obs, out)``: observations
-    ``[cos q, sin q, qd / qd_lim, tip, target, target - tip]`` (float32) and per arm
-    ``out[b] = (reward, distance, reward_dist, reward_ctrl, success)``."""
+    """``reach(q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, off, obs, out)``: the observation fields
+    :data:`REACH_FIELDS` ``cos q, sin q, qd / qd_lim, tip, target, target - tip`` (float32) at the offsets ``off``,
+    and per arm ``out[b] = (reward, distance, reward_dist, reward_ctrl, success)``."""
     dims = tuple(int(d) for d in dims)
     key = ("reach", str(model.source_path), dims, parallel)
     if key in _BUILT:
         return _BUILT[key]
-    fk1 = model._fn("fk_1")
+    fk1 = model.kernels.fk_1
     dim_arr = np.array(dims, dtype=np.int64)
     k = len(dims)
 
     @njit(nogil=True, parallel=parallel)
-    def reach(q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, obs, out):
+    def reach(q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, off, obs, out):
         B, n = q.shape
+        o_cos, o_sin, o_qd, o_tip, o_target, o_err = off[0], off[1], off[2], off[3], off[4], off[5]
         for b in numba.prange(B):
             T = np.empty((4, 4))
             fk1(q[b], T)
             for j in range(n):
-                obs[b, j] = math.cos(q[b, j])
-                obs[b, n + j] = math.sin(q[b, j])
-                obs[b, 2 * n + j] = qd[b, j] / qd_lim[j]
+                obs[b, o_cos + j] = math.cos(q[b, j])
+                obs[b, o_sin + j] = math.sin(q[b, j])
+                obs[b, o_qd + j] = qd[b, j] / qd_lim[j]
             d2 = 0.0
             for i in range(k):
                 p = T[dim_arr[i], 3]
                 e = target[b, i] - p
                 d2 += e * e
-                obs[b, 3 * n + i] = p
-                obs[b, 3 * n + k + i] = target[b, i]
-                obs[b, 3 * n + 2 * k + i] = e
+                obs[b, o_tip + i] = p
+                obs[b, o_target + i] = target[b, i]
+                obs[b, o_err + i] = e
             a2 = 0.0
             for j in range(n):
                 a2 += a[b, j] * a[b, j]
@@ -161,11 +184,13 @@ def reach_kernel(model, dims, parallel: bool = False):
 
 @njit(cache=True, nogil=True)
 def track(
-    q, qd, a, t, q_start, q_goal, hold, duration, qd_lim, episode_seconds, weight, ctrl_cost, threshold, obs, out
+    q, qd, a, t, q_start, q_goal, hold, duration, qd_lim, episode_seconds, weight, ctrl_cost, threshold, off, obs, out
 ):
-    """Tracking observations ``[cos q, sin q, qd / qd_lim, e, (qd_ref - qd) / (2 qd_lim), phase]`` with
-    ``e = q_ref - q`` wrapped to [-pi, pi), and ``out[b] = (reward, max |e|, reward_track, reward_ctrl, success)``."""
+    """Tracking observation fields :data:`TRACK_FIELDS` ``cos q, sin q, qd / qd_lim, e, (qd_ref - qd) / (2 qd_lim),
+    phase`` at the offsets ``off``, with ``e = q_ref - q`` wrapped to [-pi, pi), and
+    ``out[b] = (reward, max |e|, reward_track, reward_ctrl, success)``."""
     B, n = q.shape
+    o_cos, o_sin, o_qd, o_err, o_verr, o_phase = off[0], off[1], off[2], off[3], off[4], off[5]
     for b in range(B):
         s, sd, _ = quintic(duration, t[b] - hold)
         e2 = 0.0
@@ -175,15 +200,15 @@ def track(
             dq = q_goal[b, j] - q_start[b, j]
             e = (q_start[b, j] + s * dq - q[b, j] + math.pi) % (2.0 * math.pi) - math.pi
             ed = (sd * dq - qd[b, j]) / (2.0 * qd_lim[j])
-            obs[b, j] = math.cos(q[b, j])
-            obs[b, n + j] = math.sin(q[b, j])
-            obs[b, 2 * n + j] = qd[b, j] / qd_lim[j]
-            obs[b, 3 * n + j] = e
-            obs[b, 4 * n + j] = min(1.0, max(-1.0, ed))
+            obs[b, o_cos + j] = math.cos(q[b, j])
+            obs[b, o_sin + j] = math.sin(q[b, j])
+            obs[b, o_qd + j] = qd[b, j] / qd_lim[j]
+            obs[b, o_err + j] = e
+            obs[b, o_verr + j] = min(1.0, max(-1.0, ed))
             e2 += e * e
             emax = max(emax, abs(e))
             a2 += a[b, j] * a[b, j]
-        obs[b, 5 * n] = min(1.0, max(0.0, t[b] / episode_seconds))
+        obs[b, o_phase] = min(1.0, max(0.0, t[b] / episode_seconds))
         r_track = -weight * math.sqrt(e2)
         out[b, 0] = r_track - ctrl_cost * a2
         out[b, 1] = emax

@@ -2,18 +2,22 @@
 
 from __future__ import annotations
 
-import math
-
 import gymnasium as gym
 import numpy as np
 
 from . import kernels
 from .core import ArmEnv, ArmTask, ArmVectorEnv
+from .layout import ObsLayout
 
-__all__ = ["HOME", "GoalReachEnv", "GoalReachTask", "GoalReachVectorEnv", "ReachEnv", "ReachTask", "ReachVectorEnv"]
+__all__ = ["GoalReachEnv", "GoalReachTask", "GoalReachVectorEnv", "ReachEnv", "ReachTask", "ReachVectorEnv"]
 
-#: Nominal start poses (targets and starts are sampled around them for the UR5; planar arms use all angles).
-HOME = {"ur5": np.array([0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0])}
+
+def sample_around_home(task, rng, spread):
+    """A joint vector: the task's ``home`` plus uniform noise of +-``spread``, or (no home) uniform within the limits."""
+    if task.home is None:
+        lim = task.robot.q_limits
+        return rng.uniform(lim[:, 0], lim[:, 1])
+    return task.home + rng.uniform(-spread, spread, task.n)
 
 
 class ReachTask(ArmTask):
@@ -22,7 +26,7 @@ class ReachTask(ArmTask):
     name = "reach"
     info_keys = ("distance", "reward_dist", "reward_ctrl")
 
-    def __init__(self, num=1, robot="planar_2r", *, distance_weight=1.0, success_threshold=None, **kwargs):
+    def __init__(self, num=1, robot="planar_2r", *, distance_weight=1.0, success_threshold=None, home=None, **kwargs):
         super().__init__(num, robot, **kwargs)
         self.distance_weight = float(distance_weight)
         if success_threshold is None:  # 5 % of the arm's length: 10 cm for the 2R, 12 cm for the 3R, 5 cm for the UR5
@@ -35,22 +39,24 @@ class ReachTask(ArmTask):
             qs = np.random.default_rng(0).uniform(r.q_limits[:, 0], r.q_limits[:, 1], (4096, r.n))
             self.reach = 1.2 * float(np.linalg.norm(self.model.fk(qs)[:, :3, 3], axis=1).max())
         self.dims = [0, 1] if r.planar else [0, 1, 2]
-        self.home = HOME.get(r.name)
+        self.home = r.home if home is None else np.asarray(home, float)
         self.target = np.zeros((self.num, len(self.dims)))
+        n, k = self.n, len(self.dims)
+        self.layout = ObsLayout(
+            [("cos_q", n), ("sin_q", n), ("qd", n), ("tip", k), ("target", k), ("error", k)]
+        )  # the order of kernels.REACH_FIELDS
+        self._offsets = kernels.offsets(self.layout, kernels.REACH_FIELDS)
         self.single_observation_space = self._space()
-        self._alloc_obs(3 * self.n + 3 * len(self.dims))
-        self._kernel = kernels.reach_kernel(self.model, self.dims, parallel=self.num >= kernels.PARALLEL_MIN_BATCH)
+        self._alloc_obs()
+        self._kernel = kernels.reach_kernel(self.model, self.dims, parallel=self.parallel)
+
+    def _bounds(self):
+        R = self.reach
+        return {"cos_q": (-1, 1), "sin_q": (-1, 1), "qd": (-1, 1), "tip": (-R, R), "target": (-R, R),
+                "error": (-2 * R, 2 * R)}  # fmt: skip
 
     def _space(self):
-        n, k, R = self.n, len(self.dims), self.reach
-        lo = np.concatenate([-np.ones(3 * n), -R * np.ones(2 * k), -2 * R * np.ones(k)]).astype(np.float32)
-        return gym.spaces.Box(lo, -lo, dtype=np.float32)
-
-    # ----- sampling
-    def _random_q(self, rng, spread):
-        if self.home is None:
-            return rng.uniform(-math.pi, math.pi, self.n)
-        return self.home + rng.uniform(-spread, spread, self.n)
+        return self.layout.box(self._bounds())
 
     def _good_target(self, p):
         """Keep targets away from the base (a singular, folded arm) and, for the UR5, above the floor."""
@@ -63,11 +69,11 @@ class ReachTask(ArmTask):
     def _sample(self, i, rng, options):
         options = options or {}
         for _ in range(1000):
-            qt = self._random_q(rng, 1.2)
+            qt = sample_around_home(self, rng, 1.2)
             p = self.model.fk(qt)[:3, 3]
             if self._good_target(p):
                 break
-        self.q[i] = self._random_q(rng, 0.3)
+        self.q[i] = sample_around_home(self, rng, 0.3)
         self.qd[i] = 0.0
         self.target[i] = p[self.dims]
         if "target" in options:
@@ -78,13 +84,10 @@ class ReachTask(ArmTask):
             self.qd[i] = np.asarray(options["qd"], float)
 
     # ----- observation and reward
-    def ee(self):
-        return self.ee_position()[:, self.dims]
-
     def _compute(self):
         self._kernel(
             self.q, self.qd, self.a, self.target, self.qd_limits, self.distance_weight, self.ctrl_cost,
-            self.success_threshold, self.obs, self.out,
+            self.success_threshold, self._offsets, self.obs, self.out,
         )  # fmt: skip
 
     def render_targets(self, i):
@@ -104,22 +107,19 @@ class GoalReachTask(ReachTask):
         self.reward_type = reward_type
         super().__init__(num, robot, **kwargs)
 
+    #: the Dict observation's keys, each a span of the flat layout: (first field, last field)
+    GOAL_KEYS = {"observation": ("cos_q", "tip"), "achieved_goal": ("tip", "tip"), "desired_goal": ("target", "target")}
+
     def _space(self):
-        n, k, R = self.n, len(self.dims), self.reach
-        lo = np.concatenate([-np.ones(3 * n), -R * np.ones(k)]).astype(np.float32)
-        goal = gym.spaces.Box(-R, R, (k,), np.float32)
-        return gym.spaces.Dict(
-            {"observation": gym.spaces.Box(lo, -lo, dtype=np.float32), "achieved_goal": goal, "desired_goal": goal}
-        )
+        flat = self.layout.box(self._bounds())
+        spaces = {}
+        for key, (first, last) in self.GOAL_KEYS.items():
+            s = self.layout.span(first, last)
+            spaces[key] = gym.spaces.Box(flat.low[s], flat.high[s], dtype=np.float32)
+        return gym.spaces.Dict(spaces)
 
     def observe(self):
-        n, k = self.n, len(self.dims)
-        flat = self.obs
-        parts = {
-            "observation": flat[:, : 3 * n + k],
-            "achieved_goal": flat[:, 3 * n : 3 * n + k],
-            "desired_goal": flat[:, 3 * n + k : 3 * n + 2 * k],
-        }
+        parts = {key: self.obs[:, self.layout.span(*span)] for key, span in self.GOAL_KEYS.items()}
         return {key: parts[key].copy() for key in self.single_observation_space.spaces}  # the space's key order
 
     def compute_reward(self, achieved_goal, desired_goal, info=None):
@@ -131,9 +131,8 @@ class GoalReachTask(ReachTask):
 
     def _compute(self):
         super()._compute()
-        n, k = self.n, len(self.dims)
         # the env's reward is compute_reward exactly, so rewards HER relabels match the env's own
-        self.out[:, 0] = self.compute_reward(self.obs[:, 3 * n : 3 * n + k], self.target)
+        self.out[:, 0] = self.compute_reward(self.obs[:, self.layout["tip"]], self.target)
 
 
 _DOC_COMMON = """
@@ -144,8 +143,9 @@ _DOC_COMMON = """
     fractions of ``qd_limits`` (``control="velocity"``, kinematic).
 
     ## Starting State
-    Planar arms: joint angles uniform in ``[-pi, pi)``, at rest. UR5: a nominal
-    elbow-up pose plus uniform noise of +-0.3 rad. The target is the tip of a
+    Arms without a ``home`` configuration (the planar ones): joint angles uniform
+    within their limits, at rest. Arms with one (the UR5: elbow up, ``Robot.home``;
+    or the ``home=`` argument): ``home`` plus uniform noise of +-0.3 rad. The target is the tip of a
     random configuration (planar: 20-95 % of the reach; UR5: 0.2 m or more
     from the base axis and 5 cm or more above the floor), so it is reachable.
     ``reset(options={"target": xyz, "q": ..., "qd": ...})`` fixes any of them.
@@ -155,10 +155,11 @@ _DOC_COMMON = """
     integration became unstable (``info["reason"]`` says so; the state is kept finite).
 
     ## Arguments
-    ``robot`` (a name or a ``symbolic.robots.Robot``), ``control``,
-    ``gravity_compensation``, ``dt`` and ``substeps`` (defaults per robot in
-    ``envs.core.DEFAULTS``), ``integrator`` (``"euler"`` semi-implicit or
-    ``"rk4"``), ``damping``, ``distance_weight``, ``ctrl_cost``,
+    ``robot`` (a name or a ``mr_gym.symbolic.robots.Robot``), ``control``,
+    ``gravity_compensation``, ``sim`` (a ``mr_gym.envs.SimSpec``) or its fields
+    ``dt``, ``substeps``, ``integrator`` (``"euler"`` semi-implicit or ``"rk4"``)
+    and ``damping`` (defaults: 0.02 s, 2, ``"euler"``, the robot's own ``damping``),
+    ``home``, ``distance_weight``, ``ctrl_cost``,
     ``success_threshold`` (metres; default 5 % of the arm's length: 0.10 for the 2R,
     0.12 for the 3R, 0.05 for the UR5, whose arm is about 1 m), ``render_mode``.
 
@@ -173,11 +174,11 @@ class ReachEnv(ArmEnv):
 
     ## Description
     The arm's dynamics are the compiled Lagrangian / Newton-Euler model of
-    :mod:`symbolic`; the env integrates them. The agent must bring the tip to a
+    :mod:`mr_gym.symbolic`; the env integrates them. The agent must bring the tip to a
     target point in the workspace and keep it there. The planar arms
     (``mr/Reach2R-v0``, ``mr/Reach3R-v0``) lie on a table, like MuJoCo's Reacher
     (gravity along their joint axes does no work), with damped joints
-    (``envs.TABLE_DAMPING``: left alone, they come to rest); the UR5 works under gravity.
+    (``mr_gym.envs.TABLE_DAMPING``: left alone, they come to rest); the UR5 works under gravity.
 
     ## Observation Space
     ``Box(float32)`` of ``cos q`` (n), ``sin q`` (n), ``qd / qd_limits`` (n, in

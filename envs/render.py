@@ -12,8 +12,8 @@ import math
 import numpy as np
 from PIL import Image, ImageDraw
 
-from symbolic import matrix_exp6, vec_to_se3
-from symbolic.robots import Robot
+from mr_gym.symbolic import matrix_exp6, vec_to_se3
+from mr_gym.symbolic.robots import Robot
 
 __all__ = ["Renderer", "skeleton"]
 

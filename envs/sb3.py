@@ -3,10 +3,12 @@
 SB3 does not take Gymnasium vector envs, and its convention differs: an
 episode that ends is reset in the same step, its last observation is handed
 over in ``info["terminal_observation"]``, and ``info["TimeLimit.truncated"]``
-marks time-outs (so off-policy algorithms bootstrap through them). This
-adapter steps the same batched task the :class:`envs.ArmVectorEnv` does.
+marks time-outs (so off-policy algorithms bootstrap through them). That is
+Gymnasium's ``SAME_STEP`` autoreset, which the native vector env speaks: this
+adapter is a thin translation of its ``final_obs`` / ``final_info`` into SB3's
+per-env info dicts, through SB3's public ``VecEnv`` API only.
 
-    from envs.sb3 import SB3VecEnv
+    from mr_gym.envs.sb3 import SB3VecEnv
     venv = SB3VecEnv("mr/Reach2R-v0", num_envs=16, seed=0)
     model = stable_baselines3.SAC("MlpPolicy", venv)
 """
@@ -15,10 +17,21 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
-from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 __all__ = ["SB3VecEnv"]
+
+
+def _per_env(info: dict, i: int) -> dict:
+    """Sub-env ``i``'s entries of a Gymnasium vector info (the keys whose ``_key`` mask holds for it)."""
+    out = {}
+    for k, v in info.items():
+        if k.startswith("_") or k in ("final_obs", "final_info") or not info.get(f"_{k}", np.ones(1, bool))[i]:
+            continue
+        x = v[i]
+        out[k] = x.item() if isinstance(x, np.generic) else x
+    return out
 
 
 class SB3VecEnv(VecEnv):
@@ -27,66 +40,77 @@ class SB3VecEnv(VecEnv):
     def __init__(
         self, env_id: str, num_envs: int = 1, seed: int | None = None, max_episode_steps: int | None = None, **kwargs
     ):
-        import envs  # noqa: F401 - registers the ids
+        import mr_gym  # noqa: F401 - registers the ids
 
         spec = gym.spec(env_id)
-        venv = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", **kwargs)
-        self.venv = venv
-        self.task = venv.task
+        self.venv = gym.make_vec(
+            env_id,
+            num_envs=num_envs,
+            vectorization_mode="vector_entry_point",
+            autoreset_mode=AutoresetMode.SAME_STEP,
+            max_episode_steps=max_episode_steps or spec.max_episode_steps,
+            render_mode="rgb_array",
+            **kwargs,
+        )
         self.env_id = env_id
-        self.max_episode_steps = max_episode_steps or spec.max_episode_steps
         self.render_mode = "rgb_array"  # before VecEnv.__init__, which reads it
-        super().__init__(num_envs, venv.single_observation_space, venv.single_action_space)
-        self._steps = np.zeros(num_envs, dtype=np.int64)
-        self._rngs = [seeding.np_random(None if seed is None else seed + i)[0] for i in range(num_envs)]
+        super().__init__(num_envs, self.venv.single_observation_space, self.venv.single_action_space)
+        self._next_seed = seed  # what the next reset seeds the sub-envs with (SB3's seed())
+        self._next_options = None  # and the options it passes (SB3's set_options())
         self._actions = None
+
+    # ----- seeding and options: SB3's public methods, applied at the next reset
+    def seed(self, seed: int | None = None):
+        if seed is None:
+            seed = int(np.random.randint(0, np.iinfo(np.uint32).max, dtype=np.uint32))
+        self._next_seed = seed
+        return [seed + i for i in range(self.num_envs)]
+
+    def set_options(self, options=None):
+        if isinstance(options, (list, tuple)):
+            if any(o != options[0] for o in options):
+                raise ValueError("the batched env resets every sub-env with the same options; got different ones")
+            options = options[0] if options else None
+        self._next_options = dict(options) if options else None
 
     # ----- the VecEnv interface
     def reset(self):
-        if self._seeds[0] is not None:
-            self._rngs = [seeding.np_random(s)[0] for s in self._seeds]
-        self._reset_seeds()
-        self.task.reset(range(self.num_envs), self._rngs, self._options[0] or None)
-        self._reset_options()
-        self._steps[:] = 0
-        self.reset_infos = [self.task.info(i) for i in range(self.num_envs)]
-        return self.task.observe()
+        obs, info = self.venv.reset(seed=self._next_seed, options=self._next_options)
+        self._next_seed = self._next_options = None
+        self.reset_infos = [_per_env(info, i) for i in range(self.num_envs)]
+        return obs
 
     def step_async(self, actions):
         self._actions = np.asarray(actions)
 
     def step_wait(self):
-        reward, terminated = self.task.step(self._actions)
-        self._steps += 1
-        truncated = (self._steps >= self.max_episode_steps) & ~terminated
+        obs, reward, terminated, truncated, info = self.venv.step(self._actions)
         done = terminated | truncated
-        infos = [self.task.info(i) for i in range(self.num_envs)]
-        if done.any():
-            idx = np.flatnonzero(done)
-            last = self.task.observe()
-            for i in idx:
-                infos[i]["terminal_observation"] = (
-                    {k: v[i] for k, v in last.items()} if isinstance(last, dict) else last[i]
-                )
-                infos[i]["TimeLimit.truncated"] = bool(truncated[i])
-            self.task.reset(idx, self._rngs, None)
-            self._steps[idx] = 0
-        return self.task.observe(), reward.astype(np.float32), done, infos
+        infos = [_per_env(info, i) for i in range(self.num_envs)]
+        for i in np.flatnonzero(done):
+            infos[i] = _per_env(info["final_info"], i)  # the info of the step that ended it
+            infos[i]["terminal_observation"] = info["final_obs"][i]
+            infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+        return obs, reward.astype(np.float32), done, infos
 
     def close(self):
         self.venv.close()
 
     def get_images(self):
-        return [self.venv.render()] + [None] * (self.num_envs - 1)
+        return list(self.venv.render())
+
+    def _target(self, attr_name):
+        """An attribute of the vector env, else of the task it steps (``compute_reward``, ``dt``, ...)."""
+        return getattr(self.venv, attr_name) if hasattr(self.venv, attr_name) else getattr(self.venv.task, attr_name)
 
     def get_attr(self, attr_name, indices=None):
-        return [getattr(self.task, attr_name)] * len(self._indices(indices))
+        return [self._target(attr_name)] * len(self._indices(indices))
 
     def set_attr(self, attr_name, value, indices=None):
-        setattr(self.task, attr_name, value)
+        setattr(self.venv.task, attr_name, value)
 
     def env_method(self, method_name, *method_args, indices=None, **method_kwargs):
-        fn = getattr(self.task, method_name)
+        fn = self._target(method_name)
         return [fn(*method_args, **method_kwargs) for _ in self._indices(indices)]
 
     def env_is_wrapped(self, wrapper_class, indices=None):

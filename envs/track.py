@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import math
 
-import gymnasium as gym
 import numpy as np
 
 from . import kernels
 from .core import ArmEnv, ArmTask, ArmVectorEnv
-from .reach import HOME
+from .layout import ObsLayout
+from .reach import sample_around_home
 from .trajectories import point_to_point
 
 __all__ = ["TorqueTrackEnv", "TorqueTrackVectorEnv", "TrackTask"]
@@ -32,6 +32,7 @@ class TrackTask(ArmTask):
         tracking_weight=1.0,
         success_threshold=0.05,
         episode_seconds=4.0,
+        home=None,
         **kwargs,
     ):
         kwargs.setdefault("ctrl_cost", 1e-3)
@@ -42,22 +43,24 @@ class TrackTask(ArmTask):
         self.tracking_weight = float(tracking_weight)
         self.success_threshold = float(success_threshold)
         self.episode_seconds = float(episode_seconds)
-        self.home = HOME.get(self.robot.name)
+        self.home = self.robot.home if home is None else np.asarray(home, float)
         self.q_start = np.zeros((self.num, self.n))
         self.q_goal = np.zeros((self.num, self.n))
         n = self.n
-        lo = np.concatenate([-np.ones(3 * n), -math.pi * np.ones(n), -np.ones(n), [0.0]]).astype(np.float32)
-        hi = np.concatenate([np.ones(3 * n), math.pi * np.ones(n), np.ones(n), [1.0]]).astype(np.float32)
-        self.single_observation_space = gym.spaces.Box(lo, hi, dtype=np.float32)
-        self._alloc_obs(5 * n + 1)
+        self.layout = ObsLayout(
+            [("cos_q", n), ("sin_q", n), ("qd", n), ("error", n), ("velocity_error", n), ("phase", 1)]
+        )  # the order of kernels.TRACK_FIELDS
+        self._offsets = kernels.offsets(self.layout, kernels.TRACK_FIELDS)
+        self.single_observation_space = self.layout.box(
+            {"cos_q": (-1, 1), "sin_q": (-1, 1), "qd": (-1, 1), "error": (-math.pi, math.pi),
+             "velocity_error": (-1, 1), "phase": (0, 1)}
+        )  # fmt: skip
+        self._alloc_obs()
         self._kernel = kernels.track
 
     def _sample(self, i, rng, options):
         options = options or {}
-        if self.home is None:
-            qa = rng.uniform(-math.pi, math.pi, self.n)
-        else:
-            qa = self.home + rng.uniform(-0.5, 0.5, self.n)
+        qa = sample_around_home(self, rng, 0.5)
         qb = qa + rng.uniform(-self.max_move, self.max_move, self.n)
         self.q_start[i] = np.asarray(options.get("q_start", qa), float)
         self.q_goal[i] = np.asarray(options.get("q_goal", qb), float)
@@ -71,7 +74,8 @@ class TrackTask(ArmTask):
     def _compute(self):
         self._kernel(
             self.q, self.qd, self.a, self.t, self.q_start, self.q_goal, self.hold, self.duration, self.qd_limits,
-            self.episode_seconds, self.tracking_weight, self.ctrl_cost, self.success_threshold, self.obs, self.out,
+            self.episode_seconds, self.tracking_weight, self.ctrl_cost, self.success_threshold, self._offsets,
+            self.obs, self.out,
         )  # fmt: skip
 
     def render_targets(self, i):
@@ -85,7 +89,7 @@ class TorqueTrackEnv(ArmEnv):
     A quintic point-to-point motion (Modern Robotics ch 9): hold the start for
     ``hold`` = 0.5 s, move to a goal up to ``max_move`` = 1 rad away per joint in
     ``duration`` = 2 s, hold it to the end. The arm starts on the reference, at
-    rest. The model-based reference is computed-torque control (``envs.baselines``).
+    rest. The model-based reference is computed-torque control (``mr_gym.envs.baselines``).
 
     ## Action Space
     ``Box(-1, 1, (n,), float32)``: joint torques as fractions of ``tau_limits``
@@ -102,15 +106,15 @@ class TorqueTrackEnv(ArmEnv):
     ``reward_ctrl`` and ``is_success`` (``tracking_error < success_threshold`` = 0.05 rad).
 
     ## Starting State
-    Planar arms: start angles uniform in ``[-pi, pi)``; UR5: the nominal pose
-    +- 0.5 rad. ``reset(options={"q_start": ..., "q_goal": ...})`` fixes them.
+    Arms without a ``home`` (the planar ones): start angles uniform within their
+    limits; the UR5 (``Robot.home``, or the ``home=`` argument): ``home`` +- 0.5 rad. ``reset(options={"q_start": ..., "q_goal": ...})`` fixes them.
 
     ## Episode End
     Truncation after 200 steps (4 s); termination only if the integration became unstable.
 
     ## Arguments
-    ``robot``, ``gravity_compensation``, ``dt``, ``substeps``, ``integrator``, ``damping``,
-    ``hold``, ``duration``, ``max_move``, ``tracking_weight``, ``ctrl_cost``,
+    ``robot``, ``gravity_compensation``, ``sim`` or its fields ``dt``, ``substeps``, ``integrator``,
+    ``damping``, ``home``, ``hold``, ``duration``, ``max_move``, ``tracking_weight``, ``ctrl_cost``,
     ``success_threshold``, ``render_mode``.
 
     ## Version History

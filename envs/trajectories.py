@@ -12,7 +12,7 @@ __all__ = ["point_to_point", "quintic_time_scaling"]
 def quintic_time_scaling(Tf, t):
     """``s(t) = 10 tau^3 - 15 tau^4 + 6 tau^5`` with ``tau = t / Tf`` clipped to [0, 1], and its first two
     derivatives in time (ch 9, eq 9.9; the library's ``QuinticTimeScaling``): zero velocity and acceleration
-    at both ends. ``t`` may be an array; the formula is :func:`envs.kernels.quintic`."""
+    at both ends. ``t`` may be an array; the formula is :func:`mr_gym.envs.kernels.quintic`."""
     if not Tf > 0:
         raise ValueError(f"Tf must be positive; got {Tf!r}")
     t = np.asarray(t, float)

@@ -1,7 +1,7 @@
 """mr-gym's math: *Modern Robotics* chapters 2-8, symbolic and numeric."""
 
 from . import robots  # noqa: F401
-from .codegen import CompiledModel, compile_model  # noqa: F401
+from .compiler import CompiledModel, compile_model  # noqa: F401
 from .config_space import *  # noqa: F403
 from .dynamics import *  # noqa: F403
 from .inverse_kinematics import *  # noqa: F403

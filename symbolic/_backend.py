@@ -1,6 +1,6 @@
 """Dual NumPy / SymPy / SymEngine arithmetic for the formula functions.
 
-Every formula in :mod:`symbolic` is written once, against the small namespace
+Every formula in :mod:`mr_gym.symbolic` is written once, against the small namespace
 returned by :func:`backend_of`. NumPy input gives NumPy output (1-D arrays for
 vectors, like the Modern Robotics library); SymPy input gives SymPy ``Matrix``
 output (column matrices for vectors); SymEngine input gives SymEngine

@@ -1,6 +1,6 @@
 """The main job's default run: derive, compile and use the models of a planar 2R arm and the UR5.
 
-``python -m symbolic.demo`` (or ``make demo``) prints, for each robot, the
+``python -m mr_gym.symbolic.demo`` (or ``make demo``) prints, for each robot, the
 symbolic forward kinematics and Jacobians, a numeric pose, an inverse
 kinematics solve, the Lagrangian dynamics and the speed of the compiled model.
 """

@@ -31,6 +31,7 @@ from .robots import Robot
 
 __all__ = [
     "Derivation",
+    "SymEngineFace",
     "derive",
     "end_effector_forces",
     "forward_dynamics",
@@ -188,7 +189,7 @@ class Derivation:
 
     def __init__(self, robot: Robot, progress: bool = False):
         if not isinstance(robot, Robot):
-            raise ValueError(f"robot must be a symbolic.robots.Robot; got {type(robot).__name__}")
+            raise ValueError(f"robot must be a mr_gym.symbolic.robots.Robot; got {type(robot).__name__}")
         self.robot = robot
         self.n = robot.n
         self.progress = progress
@@ -322,6 +323,12 @@ class Derivation:
         return inverse_dynamics(self._q, self._qd, self._qdd, r.gravity, [0] * 6, r.Mlist, r.Glist, r.Slist)
 
     @cached_property
+    def _c_newton_euler(self):
+        """``c(q, qd)`` by Newton-Euler: the torques with ``qdd = 0`` and no gravity."""
+        r = self.robot
+        return inverse_dynamics(self._q, self._qd, [0] * self.n, [0, 0, 0], [0] * 6, r.Mlist, r.Glist, r.Slist)
+
+    @cached_property
     def _euler_lagrange(self):
         """``tau = d/dt (dL/dqd) - dL/dq`` with the time derivative by the chain rule (ch 8, eq 8.3).
 
@@ -392,11 +399,33 @@ class Derivation:
             e = sp.simplify(e) if not isinstance(e, sp.NDimArray) else e.applyfunc(sp.simplify)
         return sp.latex(e)
 
-    def compile(self, **kwargs):
-        """The compiled numeric model (same as :func:`symbolic.compile_model`)."""
-        from .codegen import compile_model
+    @property
+    def symengine(self) -> SymEngineFace:
+        """The same quantities as SymEngine objects (what the compiler prints), without the conversion to SymPy."""
+        return SymEngineFace(self)
 
-        return compile_model(self.robot, **kwargs)
+
+class SymEngineFace:
+    """A :class:`Derivation`'s quantities as SymEngine objects (``d.symengine.M``, ...), each computed on first use.
+
+    ``q``, ``qd``, ``qdd`` (symbol columns), ``T``, ``Js``, ``Jb``, ``M`` (matrices), ``Gamma``
+    (nested lists ``[i][j][k]``), ``g``, ``U``, ``K``, ``C``, ``c`` (Lagrangian), ``tau_newton_euler`` and
+    ``c_newton_euler`` (recursive Newton-Euler), ``link_frames``, ``link_jacobians``, ``euler_lagrange``.
+    """
+
+    _NAMES = ("q", "qd", "qdd", "T", "Js", "Jb", "M", "Gamma", "g", "U", "K", "C", "c", "tau_newton_euler",
+              "c_newton_euler", "link_frames", "link_jacobians", "euler_lagrange")  # fmt: skip
+
+    def __init__(self, derivation: Derivation):
+        self._d = derivation
+
+    def __getattr__(self, name):
+        if name not in SymEngineFace._NAMES:
+            raise AttributeError(f"a derivation has no {name!r}; it has {', '.join(SymEngineFace._NAMES)}")
+        return getattr(self._d, "_" + name)
+
+    def __dir__(self):
+        return list(SymEngineFace._NAMES)
 
 
 def derive(robot: Robot, progress: bool = False) -> Derivation:

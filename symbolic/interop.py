@@ -1,4 +1,4 @@
-"""Export a :class:`~symbolic.robots.Robot` to other libraries' models.
+"""Export a :class:`~mr_gym.symbolic.robots.Robot` to other libraries' models.
 
 :func:`to_pinocchio` builds the same arm as a pinocchio ``Model`` (joint frames
 on the screw axes, link inertias at their centres of mass) so that pinocchio's

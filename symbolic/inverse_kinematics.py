@@ -16,7 +16,7 @@ import numpy as np
 
 from ._backend import NUMPY, backend_of
 from .kinematics import fkin_body, fkin_space, jacobian_body, jacobian_space
-from .rigid_motions import _transform, adjoint, matrix_log6, se3_to_vec, trans_inv
+from .rigid_motions import adjoint, checked_transform, matrix_log6, se3_to_vec, trans_inv
 
 __all__ = [
     "IKResult",
@@ -143,8 +143,8 @@ def _body_error(M, Slist, theta, T):
 
 
 def _ikin(M, Xlist, T, thetalist0, eomg, ev, max_iterations, frame):
-    M = _transform(NUMPY, M, "M")
-    T = _transform(NUMPY, T, "T")
+    M = checked_transform(NUMPY, M, "M")
+    T = checked_transform(NUMPY, T, "T")
     X = NUMPY.mat(Xlist, (6, None), "Blist" if frame == "body" else "Slist")
     theta = NUMPY.mat(thetalist0, (X.shape[1],), "thetalist0").copy()
     fk, jac = (fkin_body, jacobian_body) if frame == "body" else (fkin_space, jacobian_space)
@@ -216,8 +216,8 @@ def ikin(
     attempt stalls it restarts from a uniformly random configuration (seeded).
     ``theta0=None`` starts from a random configuration too.
     """
-    M = _transform(NUMPY, M, "M")
-    T = _transform(NUMPY, T, "T")
+    M = checked_transform(NUMPY, M, "M")
+    T = checked_transform(NUMPY, T, "T")
     S = NUMPY.mat(Slist, (6, None), "Slist")
     n = S.shape[1]
     rng = np.random.default_rng(seed)

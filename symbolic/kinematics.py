@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._backend import NUMPY, backend_of
-from .rigid_motions import _transform, adjoint, matrix_exp6, vec_to_se3
+from .rigid_motions import adjoint, checked_transform, matrix_exp6, vec_to_se3
 
 __all__ = [
     "TWIST_ROWS",
@@ -31,7 +31,7 @@ TWIST_ROWS = {"angular": (0, 1, 2), "linear": (3, 4, 5), "full": (0, 1, 2, 3, 4,
 
 
 def _chain(xp, M, Xlist, thetalist, xname):
-    M = _transform(xp, M, "M")
+    M = checked_transform(xp, M, "M")
     X = xp.mat(Xlist, (6, None), xname)
     n = X.shape[1]
     theta = xp.mat(thetalist, (n,), "thetalist")

@@ -71,7 +71,8 @@ def _rotation(xp, R, name="R"):
     return R
 
 
-def _transform(xp, T, name="T"):
+def checked_transform(xp, T, name="T"):
+    """``T`` as a 4x4 matrix of backend ``xp``; numeric input is checked to be a homogeneous transform (ch 3)."""
     T = xp.mat(T, (4, 4), name)
     if not xp.symbolic:
         if np.max(np.abs(T[3] - [0, 0, 0, 1])) > ROTATION_TOL:
@@ -240,7 +241,7 @@ def _homogeneous(xp, R, p):
 def trans_to_rp(T):
     """Split ``T`` into ``(R, p)``."""
     xp = backend_of(T)
-    T = _transform(xp, T)
+    T = checked_transform(xp, T)
     p = T[:3, 3]
     return T[:3, :3], (p.copy() if not xp.symbolic else p)
 
@@ -387,7 +388,7 @@ def matrix_log6(T):
 def screw_motion(T, S, theta, frame: str = "space"):
     """Displace ``T`` along the screw ``S`` by ``theta``: ``e^{[S]theta} T`` (space) or ``T e^{[S]theta}`` (body) (ch 3.3.3)."""
     xp = backend_of(T, S, theta)
-    T = _transform(xp, T)
+    T = checked_transform(xp, T)
     S = xp.mat(S, (6,), "S")
     E = matrix_exp6(vec_to_se3(S * xp.scalar(theta, "theta")))
     return _compose(xp, E, T, frame)

@@ -51,7 +51,11 @@ class Robot:
     frames ``M_{i-1,i}`` (the last places the end-effector in the last link's
     frame), ``Glist`` has ``n`` spatial inertias ``diag-block(I_b, m I)`` in the link
     frames. Limits: ``q_limits`` ``(n, 2)`` radians (or metres), ``qd_limits``
-    ``(n,)`` rad/s, ``tau_limits`` ``(n,)`` N m (or N).
+    ``(n,)`` rad/s, ``tau_limits`` ``(n,)`` N m (or N). ``damping`` ``(n,)``: the
+    joints' viscous friction ``b`` (N m s/rad, or N s/m), the torque ``-b qd`` a
+    simulator applies (not part of the rigid-body equations, so not of :meth:`key`).
+    ``home`` ``(n,)`` or ``None``: a nominal working configuration that tasks sample
+    starts and targets around (``None``: anywhere within ``q_limits``).
     """
 
     name: str
@@ -63,6 +67,8 @@ class Robot:
     q_limits: np.ndarray | None = None
     qd_limits: np.ndarray | None = None
     tau_limits: np.ndarray | None = None
+    damping: np.ndarray | None = None
+    home: np.ndarray | None = None
     planar: bool = False  # joints about parallel z axes, motion in the xy-plane (for drawing)
 
     def __post_init__(self):
@@ -80,6 +86,10 @@ class Robot:
         put("q_limits", _frozen(lim, (n, 2), "q_limits"))
         put("qd_limits", _frozen(np.full(n, 10.0) if self.qd_limits is None else self.qd_limits, (n,), "qd_limits"))
         put("tau_limits", _frozen(np.full(n, 10.0) if self.tau_limits is None else self.tau_limits, (n,), "tau_limits"))
+        b = np.zeros(n) if self.damping is None else np.broadcast_to(np.asarray(self.damping, dtype=float), (n,))
+        put("damping", _frozen(b, (n,), "damping"))
+        if self.home is not None:
+            put("home", _frozen(self.home, (n,), "home"))
         self._validate()
 
     def _validate(self):
@@ -110,6 +120,10 @@ class Robot:
             raise ValueError("q_limits rows must be [low, high] with low < high")
         if np.any(self.qd_limits <= 0) or np.any(self.tau_limits <= 0):
             raise ValueError("qd_limits and tau_limits must be positive")
+        if np.any(self.damping < 0):
+            raise ValueError("damping must be non-negative")
+        if self.home is not None and np.any((self.home < self.q_limits[:, 0]) | (self.home > self.q_limits[:, 1])):
+            raise ValueError("home must lie within q_limits")
 
     @property
     def n(self) -> int:
@@ -156,7 +170,7 @@ def _rod(mass, length, radius=0.02):
     return spatial_inertia([ixx, iyy, iyy], mass)
 
 
-def _planar(name, lengths, masses, point_mass, tau_limits, gravity):
+def _planar(name, lengths, masses, point_mass, tau_limits, gravity, damping):
     n = len(lengths)
     x = np.concatenate([[0.0], np.cumsum(lengths)])  # joint i at x[i]
     S = np.zeros((6, n))
@@ -180,6 +194,7 @@ def _planar(name, lengths, masses, point_mass, tau_limits, gravity):
         q_limits=np.tile([-math.pi, math.pi], (n, 1)),
         qd_limits=np.full(n, 4 * math.pi),
         tau_limits=tau_limits,
+        damping=damping,
         planar=True,
     )
 
@@ -191,7 +206,14 @@ def _planar_name(base, point_mass, gravity):
 
 
 def planar_2r(
-    L1=1.0, L2=1.0, m1=1.0, m2=1.0, point_mass: bool = False, tau_limits=(40.0, 20.0), gravity=(0.0, -9.81, 0.0)
+    L1=1.0,
+    L2=1.0,
+    m1=1.0,
+    m2=1.0,
+    point_mass: bool = False,
+    tau_limits=(40.0, 20.0),
+    gravity=(0.0, -9.81, 0.0),
+    damping=0.05,
 ) -> Robot:
     """A planar 2R arm in the xy-plane, joints about z; by default in a vertical plane, gravity along -y.
 
@@ -200,9 +222,10 @@ def planar_2r(
     closed form in the text. Otherwise the links are uniform rods (radius 2 cm).
     ``gravity=(0, 0, -9.81)`` lays the arm on a table (gravity along the joint axes
     does no work), like MuJoCo's Reacher. The default torque limits hold either
-    arm at any angle with a margin.
+    arm at any angle with a margin; ``damping`` is the joints' viscous friction (N m s/rad).
     """
-    return _planar(_planar_name("planar_2r", point_mass, gravity), [L1, L2], [m1, m2], point_mass, tau_limits, gravity)
+    name = _planar_name("planar_2r", point_mass, gravity)
+    return _planar(name, [L1, L2], [m1, m2], point_mass, tau_limits, gravity, damping)
 
 
 def planar_3r(
@@ -211,17 +234,21 @@ def planar_3r(
     point_mass: bool = False,
     tau_limits=(50.0, 25.0, 10.0),
     gravity=(0.0, -9.81, 0.0),
+    damping=0.05,
 ) -> Robot:
     """A planar 3R arm (uniform rods by default), in a vertical plane (gravity -y) unless ``gravity`` says otherwise."""
     name = _planar_name("planar_3r", point_mass, gravity)
-    return _planar(name, list(lengths), list(masses), point_mass, tau_limits, gravity)
+    return _planar(name, list(lengths), list(masses), point_mass, tau_limits, gravity, damping)
 
 
 def ur5() -> Robot:
-    """The Universal Robots UR5 with the Modern Robotics library's parameters (``shared/ur5_parameters.md``).
+    """The Universal Robots UR5 with the Modern Robotics library's parameters (``docs/ur5_parameters.md``
+    in the repository: home pose, screw axes, link frames and inertias, and where they come from).
 
     Limits: joints +-2 pi (the arm's +-360 deg), speeds pi rad/s, torques 150 N m
     (shoulder and elbow joints) and 28 N m (wrist), the manufacturer's ratings.
+    Joint damping 1 N m s/rad (shoulder and elbow) and 0.1 (wrist), as geared joints have.
+    ``home``: elbow up, the wrist pointing down.
     """
     Mlist = [
         [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0.089159], [0, 0, 0, 1]],
@@ -260,6 +287,8 @@ def ur5() -> Robot:
         q_limits=np.tile([-2 * math.pi, 2 * math.pi], (6, 1)),
         qd_limits=np.full(6, math.pi),
         tau_limits=[150.0, 150.0, 150.0, 28.0, 28.0, 28.0],
+        damping=[1.0, 1.0, 1.0, 0.1, 0.1, 0.1],
+        home=[0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0],
     )
 
 

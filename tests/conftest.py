@@ -63,14 +63,14 @@ def joint_angles(n):
 
 @pytest.fixture(scope="session")
 def ur5():
-    from symbolic import robots
+    from mr_gym.symbolic import robots
 
     return robots.ur5()
 
 
 @pytest.fixture(scope="session")
 def ur5_model(ur5):
-    from symbolic import compile_model
+    from mr_gym.symbolic import compile_model
 
     return compile_model(ur5)
 
@@ -85,7 +85,7 @@ ROBOT_FACTORIES = {
 
 @pytest.fixture(scope="session", params=sorted(ROBOT_FACTORIES))
 def robot_and_model(request):
-    from symbolic import compile_model, robots
+    from mr_gym.symbolic import compile_model, robots
 
     robot = ROBOT_FACTORIES[request.param](robots)
     return robot, compile_model(robot)

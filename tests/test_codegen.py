@@ -7,20 +7,17 @@ import os
 import pickle
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-import symbolic as S
-from symbolic import codegen, robots
-
-ROOT = Path(__file__).resolve().parents[1]
+import mr_gym.symbolic as S
+from mr_gym.symbolic import compiler, robots
 
 # A child process: compile planar_3r in $MR_GYM_CACHE and print a fingerprint of its numbers.
 CHILD = """
 import numpy as np, sys
-from symbolic import compile_model, robots
+from mr_gym.symbolic import compile_model, robots
 m = compile_model(robots.planar_3r())
 rng = np.random.default_rng(0)
 q, qd, tau = rng.normal(size=(3, 3))
@@ -30,10 +27,10 @@ sys.stdout.write(out.tobytes().hex())
 
 
 def _child(cache, *, wait=True):
-    env = dict(os.environ, MR_GYM_CACHE=str(cache), PYTHONPATH=str(ROOT))
+    env = dict(os.environ, MR_GYM_CACHE=str(cache))
     p = subprocess.Popen(
-        [sys.executable, "-c", CHILD], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-    )
+        [sys.executable, "-c", CHILD], env=env, cwd=cache, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )  # a fresh process outside the repository: it finds the installed package
     if not wait:
         return p
     out, err = p.communicate(timeout=600)
@@ -88,8 +85,8 @@ def test_cache_key_follows_the_robot_and_cache_dir_is_configurable(tmp_path, mon
     a, b = robots.planar_2r(), robots.planar_2r(L1=1.1)
     assert a.key() != b.key() and a.key() == robots.planar_2r().key()
     monkeypatch.setenv("MR_GYM_CACHE", str(tmp_path))
-    assert codegen.cache_dir() == tmp_path
-    assert codegen.generated_source_path(a).parent == tmp_path
+    assert compiler.cache_dir() == tmp_path
+    assert compiler.module_path(a).parent == tmp_path
 
 
 @pytest.mark.parametrize(
@@ -127,3 +124,44 @@ def test_inputs_of_any_array_like_are_accepted(ur5_model):
 def test_compile_model_rejects_non_robots():
     with pytest.raises(ValueError, match="robot must be"):
         S.compile_model("ur5")
+
+
+def test_the_template_is_a_real_module_that_solves_and_integrates():
+    """The numba template runs on its own with its stand-in ``bias_1`` (``M = I``, ``h = 0``): forward dynamics
+    is then ``qdd = tau``, and semi-implicit Euler and RK4 integrate a constant acceleration exactly as they should."""
+    from mr_gym.symbolic.compiler import template as t
+
+    tau = np.array([0.5, -2.0])
+    qdd = np.empty(2)
+    t.forward_dynamics_1(np.zeros(2), np.zeros(2), tau, qdd)
+    np.testing.assert_array_equal(qdd, tau)
+    dt, k = 0.1, 4
+    q, qd = np.zeros(2), np.zeros(2)
+    t.step_1(q, qd, tau, dt, k, 0)  # semi-implicit Euler: qd_i = i h tau, q = h^2 tau (1 + ... + k)
+    np.testing.assert_allclose(qd, dt * tau, rtol=1e-12)
+    np.testing.assert_allclose(q, (dt / k) ** 2 * tau * k * (k + 1) / 2, rtol=1e-12)
+    q, qd = np.zeros(2), np.zeros(2)
+    t.step_1(q, qd, tau, dt, 1, 1)  # RK4 is exact for constant acceleration
+    np.testing.assert_allclose(q, 0.5 * dt**2 * tau, rtol=1e-12)
+
+
+def test_generated_modules_are_the_template_around_the_robots_kernels():
+    from mr_gym.symbolic.compiler import TEMPLATE_PATH, generate_source
+
+    src = generate_source(robots.planar_2r(point_mass=True))
+    template = TEMPLATE_PATH.read_text()
+    assert "N = 2\n" in src and "Stand-in" not in src  # the stand-in bias_1 is replaced by the robot's
+    assert template.split("# -- end of stand-ins --\n")[1] in src  # forward dynamics and integrators, verbatim
+    for name in ("fk_1", "mass_matrix_b", "christoffel_1", "inverse_dynamics_b", "bias_1"):
+        assert f"def {name}(" in src
+    compile(src, "generated", "exec")
+
+
+def test_kernels_are_a_documented_attribute(ur5_model):
+    k = ur5_model.kernels
+    assert "step_work" in k and "fk_1" in set(k)
+    T = np.empty((4, 4))
+    k.fk_1(np.zeros(6), T)
+    np.testing.assert_array_equal(T, ur5_model.fk(np.zeros(6)))
+    with pytest.raises(KeyError, match="no kernel 'nope'"):
+        k["nope"]

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-import symbolic as S
+import mr_gym.symbolic as S
 from tests.conftest import rk4
 
 

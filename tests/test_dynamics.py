@@ -9,9 +9,9 @@ import pinocchio as pin
 import pytest
 import sympy as sp
 
-import symbolic as S
-from symbolic import robots
-from symbolic.interop import to_pinocchio
+import mr_gym.symbolic as S
+from mr_gym.symbolic import robots
+from mr_gym.symbolic.interop import to_pinocchio
 from tests.conftest import rk4
 
 
@@ -241,11 +241,11 @@ def test_lagrangian_and_newton_euler_agree_numerically(name):
     import symengine as se
 
     r = getattr(robots, name)()
-    d = S.derive(r)
-    args = list(d._q) + list(d._qd) + list(d._qdd)
-    exprs = {"coriolis form": list(d._M * d._qdd + d._C * d._qd + d._g), "newton-euler": list(d._tau_newton_euler)}
+    s = S.derive(r).symengine
+    args = list(s.q) + list(s.qd) + list(s.qdd)
+    exprs = {"coriolis form": list(s.M * s.qdd + s.C * s.qd + s.g), "newton-euler": list(s.tau_newton_euler)}
     if r.n <= 3:  # d/dt dL/dqd - dL/dq differentiates the whole Lagrangian: fine for 3 joints, huge for 6
-        exprs["euler-lagrange"] = list(d._euler_lagrange)
+        exprs["euler-lagrange"] = list(s.euler_lagrange)
     fns = {k: se.Lambdify(args, v, backend="lambda", cse=True) for k, v in exprs.items()}
     Q, QD, QDD = _states(r, k=5, seed=6)
     for q, qd, qdd in zip(Q, QD, QDD):

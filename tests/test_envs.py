@@ -4,19 +4,17 @@ physics = the compiled model, baselines that solve the tasks, rendering, bad inp
 from __future__ import annotations
 
 import copy
-import os
 import pickle
-import subprocess
-import sys
 
 import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
+from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-import envs
-from envs.baselines import ComputedTorqueTracker, RandomPolicy, ResolvedRateReacher, evaluate
+from mr_gym import envs
+from mr_gym.envs.baselines import ComputedTorqueTracker, RandomPolicy, ResolvedRateReacher, evaluate
 
 IDS = list(envs.ENV_IDS)
 
@@ -69,28 +67,80 @@ def test_seeded_determinism_and_pickling(env_id):
         np.testing.assert_array_equal(_flat(clone.step(act)[0]), _flat(copy.deepcopy(env).step(act)[0]))
 
 
+def _assert_steps_equal(s1, s2):
+    for x, y in zip(s1[:4], s2[:4]):
+        np.testing.assert_allclose(_flat(x).astype(float), _flat(y).astype(float), atol=1e-9)
+    np.testing.assert_array_equal(s1[4]["is_success"], s2[4]["is_success"])
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP], ids=lambda m: m.name)
 @pytest.mark.parametrize("env_id", ["mr/Reach2R-v0", "mr/ReachUR5-v0", "mr/GoalReachUR5-v0", "mr/TorqueTrack2R-v0"])
-def test_vector_env_equals_single_envs(env_id):
-    """Native vector env vs Gymnasium's SyncVectorEnv of single envs, across autoresets (short episodes)."""
+def test_vector_env_equals_single_envs(env_id, mode):
+    """Native vector env vs Gymnasium's SyncVectorEnv of single envs in the same autoreset mode, across
+    autoresets (short episodes): observations, rewards, flags, and (same step) the final observations and infos."""
     n, T = 4, 12
-    native = gym.make_vec(env_id, num_envs=n, max_episode_steps=T)
+    native = gym.make_vec(env_id, num_envs=n, max_episode_steps=T, autoreset_mode=mode)
     assert type(native).__name__.endswith("VectorEnv") and "Sync" not in type(native).__name__
-    sync = gym.vector.SyncVectorEnv([lambda: gym.make(env_id, max_episode_steps=T) for _ in range(n)])
+    assert native.autoreset_mode is mode and native.metadata["autoreset_mode"] is mode
+    sync = gym.vector.SyncVectorEnv([lambda: gym.make(env_id, max_episode_steps=T) for _ in range(n)],
+                                    autoreset_mode=mode)  # fmt: skip
     o1, _ = native.reset(seed=10)
     o2, _ = sync.reset(seed=10)
     np.testing.assert_allclose(_flat(o1), _flat(o2), atol=1e-9)
     rng = np.random.default_rng(0)
+    finals = 0
     for _ in range(3 * T):
         act = rng.uniform(-1, 1, (n, native.single_action_space.shape[0])).astype(np.float32)
         s1, s2 = native.step(act), sync.step(act)
-        for x, y in zip(s1[:4], s2[:4]):
-            np.testing.assert_allclose(_flat(x).astype(float), _flat(y).astype(float), atol=1e-9)
-        np.testing.assert_array_equal(s1[4]["is_success"], s2[4]["is_success"])
+        _assert_steps_equal(s1, s2)
+        assert ("final_obs" in s1[4]) == ("final_obs" in s2[4])
+        if "final_obs" in s2[4]:
+            finals += 1
+            np.testing.assert_array_equal(s1[4]["_final_obs"], s2[4]["_final_obs"])
+            for i in np.flatnonzero(s2[4]["_final_obs"]):
+                np.testing.assert_allclose(_flat(s1[4]["final_obs"][i]), _flat(s2[4]["final_obs"][i]), atol=1e-9)
+                f1, f2 = s1[4]["final_info"], s2[4]["final_info"]
+                assert f1["is_success"][i] == f2["is_success"][i] and f1["_is_success"][i] and f2["_is_success"][i]
+    assert finals == (3 if mode is AutoresetMode.SAME_STEP else 0)  # every sub-env truncated at steps 12, 24, 36
+
+
+def test_vector_env_with_autoreset_disabled_resets_by_mask():
+    n, T = 3, 5
+    native = gym.make_vec("mr/Reach2R-v0", num_envs=n, max_episode_steps=T, autoreset_mode="disabled")
+    sync = gym.vector.SyncVectorEnv([lambda: gym.make("mr/Reach2R-v0", max_episode_steps=T) for _ in range(n)],
+                                    autoreset_mode=AutoresetMode.DISABLED)  # fmt: skip
+    assert native.autoreset_mode is AutoresetMode.DISABLED
+    np.testing.assert_allclose(native.reset(seed=3)[0], sync.reset(seed=3)[0], atol=1e-9)
+    act = np.full((n, 2), 0.4, np.float32)
+    for _ in range(T):
+        s1, s2 = native.step(act), sync.step(act)
+        _assert_steps_equal(s1, s2)
+    assert s1[3].all()  # every sub-env truncated: stepping on would be an error until they are reset
+    with pytest.raises(ValueError, match="reset_mask"):
+        native.step(act)
+    mask = np.array([True, False, True])
+    o1, i1 = native.reset(options={"reset_mask": mask})
+    o2, i2 = sync.reset(options={"reset_mask": mask.copy()})
+    np.testing.assert_allclose(o1, o2, atol=1e-9)
+    np.testing.assert_array_equal(i1["_is_success"], mask)
+    np.testing.assert_array_equal(i2["_is_success"], mask)  # the infos of the reset sub-envs, as SyncVectorEnv's
+    with pytest.raises(ValueError, match="reset_mask"):
+        native.reset(options={"reset_mask": [True, False, True]})
+
+
+def test_vector_env_seeds_and_modes_are_checked():
+    venv = gym.make_vec("mr/Reach2R-v0", num_envs=4)
+    with pytest.raises(ValueError, match="a list of 4 seeds"):
+        venv.reset(seed=[1, 2])
+    with pytest.raises(ValueError, match="autoreset_mode must be one of"):
+        gym.make_vec("mr/Reach2R-v0", num_envs=2, autoreset_mode="sometimes")
+    with pytest.raises(ValueError, match="render_mode must be"):
+        gym.make_vec("mr/Reach2R-v0", num_envs=2, render_mode="bogus")
 
 
 def test_parallel_batches_equal_serial_ones():
     """Batches of 64 or more run on all threads; every arm's numbers are the serial ones."""
-    from envs.kernels import PARALLEL_MIN_BATCH
+    from mr_gym.envs.kernels import PARALLEL_MIN_BATCH
 
     n = PARALLEL_MIN_BATCH + 8
     big = gym.make_vec("mr/ReachUR5-v0", num_envs=n)
@@ -122,7 +172,7 @@ def test_env_physics_is_the_compiled_model():
     np.testing.assert_allclose(t.q[0], np.mod(q + np.pi, 2 * np.pi) - np.pi, atol=1e-12)
     # the observation's tip is the model's forward kinematics
     obs = t.observe()[0]
-    np.testing.assert_allclose(obs[9:11], t.model.fk(t.q[0])[:2, 3], atol=1e-6)
+    np.testing.assert_allclose(obs[t.layout["tip"]], t.model.fk(t.q[0])[:2, 3], atol=1e-6)
 
 
 def test_rk4_option_and_gravity_compensation():
@@ -219,7 +269,7 @@ def test_bad_arguments_raise(kwargs, match):
 def test_reset_options_fix_target_and_state():
     env = gym.make("mr/Reach2R-v0").unwrapped
     obs, info = env.reset(seed=0, options={"target": [1.0, 0.5], "q": [0.1, 0.2]})
-    np.testing.assert_allclose(obs[8:10], [1.0, 0.5])
+    np.testing.assert_allclose(obs[env.task.layout["target"]], [1.0, 0.5])
     np.testing.assert_allclose(env.task.q[0], [0.1, 0.2])
     tip = env.task.model.fk(np.array([0.1, 0.2]))[:2, 3]
     assert info["distance"] == pytest.approx(np.linalg.norm(tip - [1.0, 0.5]))
@@ -252,7 +302,15 @@ def test_baseline_classes_work_in_velocity_mode():
     for _ in range(200):
         *_, info = env.step(pol())
     assert info["is_success"]
-    assert isinstance(ComputedTorqueTracker(gym.make("mr/TorqueTrack2R-v0")), ComputedTorqueTracker)
+
+
+def test_computed_torque_holds_the_reference_at_rest():
+    """On the reference at rest (the hold phase) computed torque is exactly gravity compensation, g(q)."""
+    env = gym.make("mr/TorqueTrack2R-v0")
+    env.reset(seed=3)
+    task = env.unwrapped.task
+    action = ComputedTorqueTracker(env)()
+    np.testing.assert_allclose(action, task.model.gravity_forces(task.q[0]) / task.tau_limits, rtol=1e-6)
 
 
 @pytest.mark.parametrize("env_id", IDS)
@@ -264,21 +322,14 @@ def test_rgb_array_rendering(env_id):
     for _ in range(10):
         env.step(np.ones(env.action_space.shape, np.float32))
     assert not np.array_equal(env.render(), f0)  # the arm moved
-    venv = gym.make_vec(env_id, num_envs=2)
+    venv = gym.make_vec(env_id, num_envs=2, render_mode="rgb_array")
     venv.reset(seed=0)
-    assert venv.render().shape == f0.shape
-
-
-def test_string_entry_point_without_importing_envs():
-    code = "import gymnasium as gym; e = gym.make('envs:mr/Reach2R-v0'); print(e.reset(seed=0)[0].shape)"
-    env = dict(os.environ, PYTHONPATH=os.path.dirname(os.path.dirname(__file__)))
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
-    assert out.returncode == 0, out.stderr
-    assert "(12,)" in out.stdout
+    frames = venv.render()  # one frame a sub-env, as SyncVectorEnv gives (vector RecordVideo takes them)
+    assert len(frames) == 2 and all(f.shape == f0.shape for f in frames) and not np.array_equal(*frames)
 
 
 def test_sb3_vec_env_adapter_semantics():
-    from envs.sb3 import SB3VecEnv
+    from mr_gym.envs.sb3 import SB3VecEnv
 
     venv = SB3VecEnv("mr/Reach2R-v0", num_envs=3, max_episode_steps=5)
     venv.seed(0)
@@ -307,7 +358,7 @@ def test_sb3_trains_on_the_adapter_and_on_a_subprocess_vec_env():
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    from envs.sb3 import SB3VecEnv
+    from mr_gym.envs.sb3 import SB3VecEnv
 
     torch.set_num_threads(1)
     PPO("MlpPolicy", SB3VecEnv("mr/Reach2R-v0", num_envs=4, seed=0), n_steps=32, batch_size=64, seed=0).learn(256)

@@ -11,8 +11,8 @@ import sympy as sp
 from hypothesis import given
 from hypothesis import strategies as st
 
-import symbolic as S
-from symbolic import robots
+import mr_gym.symbolic as S
+from mr_gym.symbolic import robots
 
 UR5 = robots.ur5()
 BLIST = mr.Adjoint(mr.TransInv(UR5.M)) @ UR5.Slist

@@ -8,8 +8,8 @@ import pytest
 import sympy as sp
 from hypothesis import given
 
-import symbolic as S
-from symbolic import robots
+import mr_gym.symbolic as S
+from mr_gym.symbolic import robots
 from tests.conftest import joint_angles, vec6
 
 UR5 = robots.ur5()

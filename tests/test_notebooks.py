@@ -1,4 +1,6 @@
-"""Every teaching notebook runs top to bottom (fast mode) and is stored without outputs."""
+"""Every teaching notebook runs top to bottom as shipped (full length, as a student runs it) and is stored
+without outputs. ``MR_GYM_FAST=1`` shortens the loops for a quick look by hand (``MR_GYM_FAST=1 jupyter
+nbconvert --execute ...``); these tests always run the notebooks as shipped, without it."""
 
 from __future__ import annotations
 
@@ -30,8 +32,8 @@ def test_stored_without_outputs(path):
 @pytest.mark.notebook
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
 def test_notebook_executes(path, monkeypatch):
-    monkeypatch.setenv("MR_GYM_FAST", "1")
+    monkeypatch.delenv("MR_GYM_FAST", raising=False)  # what students run: never the shortened path
     monkeypatch.setenv("MPLBACKEND", "Agg")
     nb = nbformat.read(path, as_version=4)
-    client = NotebookClient(nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}})
+    client = NotebookClient(nb, timeout=900, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}})
     client.execute(env=dict(os.environ))  # raises CellExecutionError, naming the cell, if any cell fails

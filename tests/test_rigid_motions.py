@@ -6,11 +6,11 @@ import modern_robotics as mr
 import numpy as np
 import pytest
 import sympy as sp
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-import symbolic as S
+import mr_gym.symbolic as S
 from tests.conftest import rotations, transforms, unit_quat, vec3, vec6
 
 # --------------------------------------------------------------------------- against the library
@@ -36,8 +36,7 @@ def test_axis_ang3_and_matrix_exp3_match_library(w):
 @given(rotations)
 def test_matrix_log3_matches_library_away_from_pi(R):
     theta = np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))
-    if theta > np.pi - 1e-3:  # the library is wrong there; see the pi tests below
-        return
+    assume(theta <= np.pi - 1e-3)  # the library is wrong there; see the pi tests below
     np.testing.assert_allclose(S.matrix_log3(R), mr.MatrixLog3(R), atol=1e-9)
 
 
@@ -82,8 +81,7 @@ def test_screw_to_axis_matches_library(q, s, h):
 @given(st.lists(st.floats(-2, 2), min_size=9, max_size=9).map(lambda v: np.array(v).reshape(3, 3)))
 def test_projections_and_distances_match_library(A):
     A = np.eye(3) + 0.2 * A
-    if np.linalg.det(A) <= 0.05:
-        return
+    assume(np.linalg.det(A) > 0.05)
     np.testing.assert_allclose(S.project_to_so3(A), mr.ProjectToSO3(A), atol=1e-9)
     assert S.distance_to_so3(A) == pytest.approx(mr.DistanceToSO3(A))
     assert S.test_if_so3(A) == mr.TestIfSO3(A)
@@ -178,8 +176,7 @@ def test_space_and_body_rotation(R, q, theta):
 @given(transforms(), vec6, st.floats(-2, 2))
 def test_screw_motion_space_and_body(T, Sv, theta):
     # The library treats rotations below 1e-6 rad as none at all; keep to where it is exact.
-    if 0 < np.linalg.norm(Sv[:3] * theta) < 1e-5:
-        return
+    assume(not 0 < np.linalg.norm(Sv[:3] * theta) < 1e-5)
     E = mr.MatrixExp6(mr.VecTose3(Sv * theta))
     np.testing.assert_allclose(S.screw_motion(T, Sv, theta, "space"), E @ T, atol=1e-9)
     np.testing.assert_allclose(S.screw_motion(T, Sv, theta, "body"), T @ E, atol=1e-9)

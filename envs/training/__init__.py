@@ -1,0 +1,31 @@
+"""Training stable-baselines3 agents on mr-gym's environments: the room behind ``mr-gym train / eval / render``.
+
+- :mod:`.config` — :class:`RunConfig` (what a run trains: env, algorithm, steps, seed, env arguments,
+  hyperparameters; it is the run folder's ``config.json``), :class:`TrainOptions` (how: evaluation
+  sizes, threads, progress), the tuned hyperparameters of ``hyperparams.toml``;
+- :mod:`.algorithms` — the one registry of algorithms (:data:`ALGORITHMS`) and how each is built and loaded;
+- :mod:`.run` — :func:`train`, :func:`evaluate_run`, :func:`render_run`, the learning curve.
+
+The command line (:mod:`mr_gym.envs.cli`) only parses arguments into these types.
+"""
+
+from .algorithms import ALGORITHMS, Algorithm
+from .config import RunConfig, RunError, TrainOptions, load_hyperparams, parse_pairs
+from .run import compare, evaluate_run, load_run, make_vec_env, render_run, train, train_command
+
+__all__ = [
+    "ALGORITHMS",
+    "Algorithm",
+    "RunConfig",
+    "RunError",
+    "TrainOptions",
+    "compare",
+    "evaluate_run",
+    "load_hyperparams",
+    "load_run",
+    "make_vec_env",
+    "parse_pairs",
+    "render_run",
+    "train",
+    "train_command",
+]

@@ -1,0 +1,307 @@
+"""The runtime of a compiled robot model: :func:`compile_model` and :class:`CompiledModel`.
+
+:func:`compile_model` finds the robot's generated module in the disk cache
+(:mod:`~mr_gym.symbolic.compiler.cache`) or generates it
+(:mod:`~mr_gym.symbolic.compiler.generate`), imports it, and has numba compile
+each kernel for its declared signature (a warm process loads them from numba's
+cache instead, on first use). :class:`CompiledModel` calls those kernels on one
+state or a batch and checks shapes; its :attr:`~CompiledModel.kernels` are the
+raw numba functions, for code that stays in machine code (the environments'
+fused step kernels).
+
+A :class:`CompiledModel` holds no compiled function as state: it pickles as its
+robot and re-opens the cached module on unpickling, so it survives
+``copy.deepcopy`` and subprocess vector environments.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..dynamics import Derivation
+from ..robots import Robot
+from .cache import checked_source, clear_numba_cache, import_generated, locked, module_path, write_atomic
+from .generate import generate_source
+
+__all__ = ["CompiledModel", "KernelSet", "compile_model"]
+
+_LOADED: dict = {}
+_METHODS = {"euler": 0, "semi-implicit-euler": 0, "rk4": 1}
+
+
+def _say(progress, msg):
+    if progress:
+        print(f"[mr-gym compile] {msg}", file=sys.stderr, flush=True)
+
+
+def _compile_kernel(module, name, path):
+    """Compile (or load from numba's cache) one kernel for its declared signature, then freeze it, so that
+    a call with other types raises ``TypeError`` instead of compiling a new specialisation."""
+    disp = getattr(module, name)
+    if disp.signatures:  # compiled already (in this process)
+        return disp
+    try:
+        disp.compile(module.SIGNATURES[name])
+    except Exception:  # a damaged numba cache entry: drop numba's cache of this module and compile afresh
+        clear_numba_cache(path)
+        disp.compile(module.SIGNATURES[name])
+    disp.disable_compile()
+    return disp
+
+
+def _load_or_build(robot: Robot, path: Path, progress):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with locked(path.with_name(path.name + ".lock")):
+        fresh = checked_source(path) is None
+        if fresh:
+            t0 = time.perf_counter()
+            _say(progress, f"deriving {robot.name} symbolically (once; cached in {path.parent})")
+            body = generate_source(robot, progress=(lambda k: _say(progress, f"  generated {k}")) if progress else None)
+            write_atomic(path, body)
+            clear_numba_cache(path)
+            _say(progress, f"derived in {time.perf_counter() - t0:.1f} s; compiling with numba")
+        module = import_generated(path)
+        if not fresh:
+            return module  # each kernel loads from numba's cache on first use
+        t0 = time.perf_counter()
+        names = list(module.SIGNATURES)
+        for i, name in enumerate(names):
+            _compile_kernel(module, name, path)  # cache hits are milliseconds; misses compile and save
+            if time.perf_counter() - t0 > 2 and progress and i % 6 == 0:
+                _say(progress, f"  numba {i + 1}/{len(names)}: {name}")
+        if time.perf_counter() - t0 > 2:
+            _say(progress, f"compiled in {time.perf_counter() - t0:.1f} s")
+    return module
+
+
+def compile_model(robot, *, cache: str | os.PathLike | None = None, progress: bool = True) -> CompiledModel:
+    """The fast numeric model of ``robot`` (a :class:`~mr_gym.symbolic.robots.Robot` or its
+    :class:`~mr_gym.symbolic.Derivation`): derived and compiled once, then loaded from the disk cache.
+
+    ``cache`` overrides the directory (default :func:`~mr_gym.symbolic.compiler.cache.cache_dir`);
+    ``progress`` reports the steps of a cold build on stderr.
+    """
+    if isinstance(robot, Derivation):
+        robot = robot.robot
+    if not isinstance(robot, Robot):
+        raise ValueError(f"robot must be a mr_gym.symbolic.robots.Robot; got {type(robot).__name__}")
+    path = module_path(robot, Path(cache) if cache is not None else None)
+    module = _LOADED.get(path)
+    if module is None:
+        module = _LOADED[path] = _load_or_build(robot, path, progress)
+    return CompiledModel(robot, module, path, cache)
+
+
+class KernelSet:
+    """The raw numba kernels of one compiled model, by name: ``model.kernels.fk_1``, ``model.kernels["step_b"]``.
+
+    Each is compiled for its declared signature on first access (or loaded from numba's cache)
+    and frozen: a call with other argument types raises ``TypeError``. Names: ``<quantity>_1``
+    (one state: ``fk``, ``jacobian_space``, ``jacobian_body``, ``mass_matrix``, ``christoffel``,
+    ``gravity_forces``, ``potential_energy``, ``inverse_dynamics``, ``velocity_forces``,
+    ``bias_forces``, ``forward_dynamics``), ``<quantity>_b`` (a batch), ``bias_1`` (lower
+    triangle of ``M`` and ``h``), ``step_1`` / ``step_b`` and ``step_work`` (the integrator with
+    caller-owned work arrays). Each writes its result into its last argument.
+    """
+
+    def __init__(self, module, path: Path):
+        self._module = module
+        self._path = path
+        self._ready: dict = {}
+
+    def __getitem__(self, name: str):
+        try:
+            return self._ready[name]
+        except KeyError:
+            if name not in self._module.SIGNATURES:
+                raise KeyError(f"no kernel {name!r}; the kernels are {sorted(self._module.SIGNATURES)}") from None
+            fn = self._ready[name] = _compile_kernel(self._module, name, self._path)
+            return fn
+
+    def __getattr__(self, name: str):
+        if name.startswith("_"):
+            raise AttributeError(name)
+        try:
+            return self[name]
+        except KeyError as e:
+            raise AttributeError(str(e)) from None
+
+    def __iter__(self):
+        return iter(self._module.SIGNATURES)
+
+    def __contains__(self, name) -> bool:
+        return name in self._module.SIGNATURES
+
+
+_ARGS = {
+    "fk": ("q",),
+    "jacobian_space": ("q",),
+    "jacobian_body": ("q",),
+    "mass_matrix": ("q",),
+    "christoffel": ("q",),
+    "gravity_forces": ("q",),
+    "potential_energy": ("q",),
+    "velocity_forces": ("q", "qd"),
+    "bias_forces": ("q", "qd"),
+    "inverse_dynamics": ("q", "qd", "qdd"),
+    "forward_dynamics": ("q", "qd", "tau"),
+}
+
+
+class CompiledModel:
+    """Numeric kinematics and dynamics of one robot, from generated machine code.
+
+    Every method takes one state (arrays of shape ``(n,)``) or a batch
+    (``(B, n)``) and returns the matching shape: ``mass_matrix`` ``(n, n)`` or
+    ``(B, n, n)``, ``christoffel`` ``(n, n, n)`` with ``Gamma[i, j, k]``, ...
+    :attr:`kernels` are the raw numba functions (:class:`KernelSet`);
+    :attr:`source_path` is the generated module.
+    """
+
+    def __init__(self, robot: Robot, module, path: Path, cache=None):
+        self.robot = robot
+        self.n = robot.n
+        self.source_path = path
+        self.kernels = KernelSet(module, path)
+        self._cache = cache
+        self._vec = (robot.n,)
+
+    def __reduce__(self):
+        return (_reopen, (self.robot, self._cache))
+
+    def __repr__(self):
+        return f"CompiledModel({self.robot.name!r}, n={self.n})"
+
+    def _run(self, name, tail, *args):
+        n = self.n
+        try:  # fast path, one state of float64 arrays: numba's signature check does the rest
+            for a in args:
+                if a.shape != self._vec:
+                    break
+            else:
+                out = np.empty(tail)
+                self.kernels[name + "_1"](*args, out)
+                return out
+        except (AttributeError, TypeError):
+            pass
+        arrs = [np.ascontiguousarray(a, dtype=np.float64) for a in args]
+        shape = arrs[0].shape
+        if shape == (n,):
+            out = np.empty(tail)
+            kern = self.kernels[name + "_1"]
+        elif len(shape) == 2 and shape[1] == n:
+            out = np.empty((shape[0], *tail))
+            kern = self.kernels[name + "_b"]
+        else:
+            raise ValueError(f"{_ARGS[name][0]} must have shape ({n},) or (B, {n}); got {shape}")
+        for a, argname in zip(arrs[1:], _ARGS[name][1:], strict=True):
+            if a.shape != shape:
+                raise ValueError(f"{argname} must have the shape of {_ARGS[name][0]}, {shape}; got {a.shape}")
+        kern(*arrs, out)
+        return out
+
+    # ----- kinematics (ch 4, 5)
+    def fk(self, q):
+        """End-effector pose ``T(q)`` (ch 4, eq 4.14): ``(4, 4)``."""
+        return self._run("fk", (4, 4), q)
+
+    def jacobian_space(self, q):
+        """Space Jacobian ``J_s(q)`` (ch 5, eq 5.11): ``(6, n)``."""
+        return self._run("jacobian_space", (6, self.n), q)
+
+    def jacobian_body(self, q):
+        """Body Jacobian ``J_b(q)`` (ch 5, eq 5.18): ``(6, n)``."""
+        return self._run("jacobian_body", (6, self.n), q)
+
+    # ----- dynamics (ch 8)
+    def mass_matrix(self, q):
+        """``M(q)`` (ch 8, eq 8.55): ``(n, n)``."""
+        return self._run("mass_matrix", (self.n, self.n), q)
+
+    def christoffel(self, q):
+        """Christoffel symbols ``Gamma[i, j, k]`` of ``M`` (ch 8, eq 8.9): ``(n, n, n)``."""
+        return self._run("christoffel", (self.n,) * 3, q)
+
+    def coriolis_matrix(self, q, qd):
+        """``C(q, qd)_ij = sum_k Gamma_ijk qd_k`` (ch 8, eq 8.10): ``(n, n)``."""
+        G = self.christoffel(q)
+        qd = np.asarray(qd, dtype=float)
+        if qd.shape != (*G.shape[:-3], self.n):
+            raise ValueError(f"qd must have the shape of q; got {qd.shape}")
+        return np.einsum("...ijk,...k->...ij", G, qd)
+
+    def velocity_forces(self, q, qd):
+        """Coriolis and centripetal torques ``c(q, qd) = C(q, qd) qd`` (by Newton-Euler): ``(n,)``."""
+        return self._run("velocity_forces", (self.n,), q, qd)
+
+    def bias_forces(self, q, qd):
+        """``h(q, qd) = c(q, qd) + g(q)``, pinocchio's ``nonLinearEffects`` (by Newton-Euler): ``(n,)``."""
+        return self._run("bias_forces", (self.n,), q, qd)
+
+    def gravity_forces(self, q):
+        """``g(q) = dU/dq`` (ch 8): ``(n,)``."""
+        return self._run("gravity_forces", (self.n,), q)
+
+    def potential_energy(self, q):
+        """``U(q)``: a float, or ``(B,)``."""
+        out = self._run("potential_energy", (1,), q)
+        return float(out[0]) if out.ndim == 1 else out[:, 0]
+
+    def kinetic_energy(self, q, qd):
+        """``K = 1/2 qd^T M(q) qd`` (ch 8, eq 8.54): a float, or ``(B,)``."""
+        qd = np.asarray(qd, dtype=float)
+        K = 0.5 * np.einsum("...i,...ij,...j->...", qd, self.mass_matrix(q), qd)
+        return float(K) if np.ndim(K) == 0 else K
+
+    def inverse_dynamics(self, q, qd, qdd):
+        """``tau = M(q) qdd + c(q, qd) + g(q)`` (ch 8, eq 8.1): ``(n,)``."""
+        return self._run("inverse_dynamics", (self.n,), q, qd, qdd)
+
+    def forward_dynamics(self, q, qd, tau):
+        """``qdd = M(q)^{-1} (tau - c(q, qd) - g(q))`` (ch 8.3.3), by Cholesky: ``(n,)``.
+
+        A non-positive-definite ``M`` (never, for a valid robot) would give NaN.
+        """
+        return self._run("forward_dynamics", (self.n,), q, qd, tau)
+
+    def step(self, q, qd, tau, dt: float, substeps: int = 1, method: str = "rk4", inplace: bool = False):
+        """Integrate ``qdd = forward_dynamics(q, qd, tau)`` for ``dt`` seconds under constant ``tau``.
+
+        ``method``: ``"rk4"`` (classical Runge-Kutta, 4th order) or ``"euler"``
+        (semi-implicit: velocity first, then position; 1st order, one dynamics
+        evaluation per substep). Returns new ``(q, qd)``; with ``inplace=True``
+        the float64 C-contiguous arrays ``q`` and ``qd`` are advanced in place
+        (and returned), which simulators use to avoid copies.
+        """
+        if method not in _METHODS:
+            raise ValueError(f"method must be one of {sorted(_METHODS)}; got {method!r}")
+        if not (dt > 0 and np.isfinite(dt)):
+            raise ValueError(f"dt must be a positive number; got {dt!r}")
+        if int(substeps) != substeps or substeps < 1:
+            raise ValueError(f"substeps must be a positive integer; got {substeps!r}")
+        if inplace:
+            for name, a in (("q", q), ("qd", qd)):
+                if not (
+                    isinstance(a, np.ndarray) and a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable
+                ):
+                    raise ValueError(f"{name} must be a writeable C-contiguous float64 array for inplace=True")
+        else:
+            q = np.array(q, dtype=np.float64, order="C")
+            qd = np.array(qd, dtype=np.float64, order="C")
+        tau = np.ascontiguousarray(tau, dtype=np.float64)
+        if q.shape != qd.shape or q.shape != tau.shape or q.shape[-1:] != (self.n,) or q.ndim > 2:
+            raise ValueError(
+                f"q, qd and tau must share a shape ({self.n},) or (B, {self.n}); got {q.shape}, {qd.shape}, {tau.shape}"
+            )
+        kern = self.kernels["step_1" if q.ndim == 1 else "step_b"]
+        kern(q, qd, tau, float(dt), int(substeps), _METHODS[method])
+        return q, qd
+
+
+def _reopen(robot, cache):
+    return compile_model(robot, cache=cache, progress=False)

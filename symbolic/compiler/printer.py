@@ -1,0 +1,103 @@
+"""SymEngine expressions to straight-line Python: the printer of the compiler.
+
+:func:`straight_line` eliminates common subexpressions (SymEngine's ``cse``)
+and prints one assignment a line, floats at full precision and small integer
+powers unrolled into multiplications. :func:`kernel_source` wraps such lines in
+a numba kernel for one state (``name_1``) and a loop over a batch (``name_b``),
+declared with the template's ``@kernel(signature)`` decorator
+(:mod:`mr_gym.symbolic.compiler.template`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import symengine as se
+
+__all__ = ["Printer", "kernel_source", "local_name", "straight_line", "unpack"]
+
+_FUNCS = {"sin": "sin", "cos": "cos", "tan": "tan", "exp": "exp", "log": "log", "Abs": "abs"}
+
+
+class Printer:
+    """SymEngine expression -> Python source; ``names`` maps symbols (and CSE temporaries) to variable names."""
+
+    def __init__(self, names):
+        self.names = names
+
+    def __call__(self, e) -> str:
+        kind = type(e).__name__
+        if e in self.names:
+            return self.names[e]
+        if kind in ("Integer", "Zero", "One", "NegativeOne"):
+            return f"{int(e)}.0"
+        if kind in ("Rational", "Half", "RealDouble"):
+            return repr(float(e))
+        if kind == "Pi":
+            return repr(float(np.pi))
+        if kind == "Add":
+            return "(" + " + ".join(self(a) for a in e.args) + ")"
+        if kind == "Mul":
+            args = list(e.args)
+            if type(args[0]).__name__ == "NegativeOne":
+                return "(-" + "*".join(self(a) for a in args[1:]) + ")"
+            return "(" + "*".join(self(a) for a in args) + ")"
+        if kind == "Pow":
+            b, x = e.args
+            bs = self(b)
+            if type(x).__name__ in ("Integer", "NegativeOne") and 1 <= abs(int(x)) <= 8:
+                prod = "*".join([bs] * abs(int(x)))  # a few multiplications, not a call to pow()
+                return f"({prod})" if int(x) > 0 else f"(1.0/({prod}))"
+            if x == se.Rational(1, 2):
+                return f"sqrt({bs})"
+            return f"({bs}**{self(x)})"
+        if kind in _FUNCS:
+            return f"{_FUNCS[kind]}({self(e.args[0])})"
+        raise NotImplementedError(f"cannot print {kind}: {e}")
+
+
+def straight_line(outputs, names, indent="    ") -> list[str]:
+    """Lines assigning ``target = expr`` for each ``(target, expr)`` of ``outputs``, after common-subexpression elimination."""
+    targets = [t for t, _ in outputs]
+    reps, reduced = se.cse([e for _, e in outputs])
+    names = dict(names)
+    pr = Printer(names)
+    lines = []
+    for i, (sym, val) in enumerate(reps):
+        code = pr(val)  # printed before its own name is known: a temporary never refers to itself
+        names[sym] = f"x{i}"
+        lines.append(f"{indent}x{i} = {code}")
+    lines += [f"{indent}{t} = {pr(e)}" for t, e in zip(targets, reduced, strict=True)]
+    return lines
+
+
+def local_name(symbol) -> str:
+    """The variable name of a joint symbol in generated code: ``theta_1`` -> ``q_1``, ``thetadot_1`` -> ``qd_1``."""
+    return str(symbol).replace("thetaddot", "qdd").replace("thetadot", "qd").replace("theta", "q")
+
+
+def unpack(symbols, arg):
+    """Lines ``q_1 = q[0]``, ... reading ``symbols`` from the array ``arg``, and the symbol -> name map."""
+    return [f"    {local_name(s)} = {arg}[{i}]" for i, s in enumerate(symbols)], {s: local_name(s) for s in symbols}
+
+
+def _arr(rank):
+    return "float64[" + ", ".join([":"] * (rank - 1) + ["::1"]) + "]"
+
+
+def kernel_source(name, inputs, out_rank, lines) -> str:
+    """Source of ``name_1`` (one state) around the body ``lines``, and ``name_b`` (a loop over a batch)."""
+    one = ", ".join(["float64[::1]"] * len(inputs) + [_arr(out_rank)])
+    many = ", ".join(["float64[:, ::1]"] * len(inputs) + [_arr(out_rank + 1)])
+    args = ", ".join(f"{a}[b]" for a in inputs)
+    src = [
+        f'@kernel("void({one})")',
+        f"def {name}_1({', '.join(inputs)}, out):",
+        *lines,
+        "",
+        f'@kernel("void({many})")',
+        f"def {name}_b({', '.join(inputs)}, out):",
+        f"    for b in range({inputs[0]}.shape[0]):",
+        f"        {name}_1({args}, out[b])",
+        "",
+    ]
+    return "\n".join(src) + "\n"

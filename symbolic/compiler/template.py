@@ -1,0 +1,144 @@
+"""The fixed part of every generated model module: forward dynamics and the integrators.
+
+The generator (:mod:`mr_gym.symbolic.compiler.generate`) writes a robot's module
+from this file's text: everything above the line ``# -- generated kernels --``
+(with ``N`` set to the robot's joint count), then the robot's own kernels
+(``fk_1``, ``mass_matrix_1``, ..., ``bias_1``), then everything below the line
+``# -- end of stand-ins --``. Between those two lines, a stand-in ``bias_1``
+(``M = I``, ``h = 0``: unit masses and no forces) makes this file a real module
+that the linter reads and the tests import and run on its own.
+
+Forward dynamics is ``M(q) qdd = tau - h(q, qd)`` (Modern Robotics ch 8.3.3)
+solved by a Cholesky factorisation ``M = L L^T`` in place; the integrators are
+semi-implicit Euler (MuJoCo's default) and classical RK4. Every kernel is
+compiled by numba for the signature it declares in ``SIGNATURES``.
+"""
+
+from math import cos, exp, log, sin, sqrt, tan  # noqa: F401 - the generated kernels call them
+
+import numpy as np
+from numba import njit
+
+N = 2  # the generator writes the robot's joint count here
+SIGNATURES = {}  # name -> numba signature; compiled by the builder, loaded from numba's cache afterwards
+
+
+def kernel(signature):
+    """Register ``fn`` under its numba ``signature`` and wrap it in a cached, GIL-free ``njit``."""
+
+    def register(fn):
+        SIGNATURES[fn.__name__] = signature
+        return njit(cache=True, nogil=True, error_model="numpy")(fn)
+
+    return register
+
+
+# -- generated kernels --
+@kernel("void(float64[::1], float64[::1], float64[:, ::1], float64[::1])")
+def bias_1(q, qd, M, hw):
+    """Stand-in for the generated kernel: the lower triangle of ``M(q)`` and ``h(q, qd) = c + g``."""
+    for i in range(N):
+        hw[i] = 0.0
+        for j in range(i + 1):
+            M[i, j] = 1.0 if i == j else 0.0
+
+
+# -- end of stand-ins --
+
+
+@kernel("void(float64[::1], float64[::1], float64[::1], float64[::1], float64[:, ::1], float64[::1])")
+def _solve_fd(q, qd, tau, out, Mw, hw):
+    """``qdd = M^-1 (tau - h)``: Cholesky ``M = L L^T`` in place, then two triangular solves (NaN if ``M`` is not SPD)."""
+    bias_1(q, qd, Mw, hw)
+    for j in range(N):
+        s = Mw[j, j]
+        for k in range(j):
+            s -= Mw[j, k] * Mw[j, k]
+        if s <= 0.0:
+            for i in range(N):
+                out[i] = np.nan
+            return
+        d = sqrt(s)
+        Mw[j, j] = d
+        for i in range(j + 1, N):
+            s = Mw[i, j]
+            for k in range(j):
+                s -= Mw[i, k] * Mw[j, k]
+            Mw[i, j] = s / d
+    for i in range(N):
+        s = tau[i] - hw[i]
+        for k in range(i):
+            s -= Mw[i, k] * out[k]
+        out[i] = s / Mw[i, i]
+    for i in range(N - 1, -1, -1):
+        s = out[i]
+        for k in range(i + 1, N):
+            s -= Mw[k, i] * out[k]
+        out[i] = s / Mw[i, i]
+
+
+@kernel("void(float64[::1], float64[::1], float64[::1], float64[::1])")
+def forward_dynamics_1(q, qd, tau, out):
+    _solve_fd(q, qd, tau, out, np.empty((N, N)), np.empty(N))
+
+
+@kernel("void(float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[:, ::1])")
+def forward_dynamics_b(q, qd, tau, out):
+    Mw = np.empty((N, N))
+    hw = np.empty(N)
+    for b in range(q.shape[0]):
+        _solve_fd(q[b], qd[b], tau[b], out[b], Mw, hw)
+
+
+@kernel("void(float64[::1], float64[::1], float64[::1], float64, int64, int64, float64[:, ::1], float64[:, ::1])")
+def step_work(q, qd, tau, dt, substeps, method, Mw, k):
+    """Advance (q, qd) in place by substeps of dt/substeps under constant tau.
+
+    method 0: semi-implicit Euler (velocity, then position; first order); 1: classical RK4.
+    Mw (N, N) and k (9, N) are work arrays, so kernels that step in a loop allocate nothing.
+    """
+    h = dt / substeps
+    hw = k[8]
+    for _ in range(substeps):
+        if method == 0:
+            _solve_fd(q, qd, tau, k[0], Mw, hw)
+            for i in range(N):
+                qd[i] += h * k[0, i]
+                q[i] += h * qd[i]
+        else:
+            # k rows: 0 a1, 1 a2, 2 a3, 3 a4, 4 q_tmp, 5 qd_tmp, 6 acc q-rate, 7 acc qd-rate
+            _solve_fd(q, qd, tau, k[0], Mw, hw)
+            for i in range(N):
+                k[4, i] = q[i] + 0.5 * h * qd[i]
+                k[5, i] = qd[i] + 0.5 * h * k[0, i]
+                k[6, i] = qd[i]
+                k[7, i] = k[0, i]
+            _solve_fd(k[4], k[5], tau, k[1], Mw, hw)
+            for i in range(N):
+                k[6, i] += 2.0 * k[5, i]
+                k[7, i] += 2.0 * k[1, i]
+                k[4, i] = q[i] + 0.5 * h * k[5, i]
+                k[5, i] = qd[i] + 0.5 * h * k[1, i]
+            _solve_fd(k[4], k[5], tau, k[2], Mw, hw)
+            for i in range(N):
+                k[6, i] += 2.0 * k[5, i]
+                k[7, i] += 2.0 * k[2, i]
+                k[4, i] = q[i] + h * k[5, i]
+                k[5, i] = qd[i] + h * k[2, i]
+            _solve_fd(k[4], k[5], tau, k[3], Mw, hw)
+            for i in range(N):
+                q[i] += h / 6.0 * (k[6, i] + k[5, i])
+                qd[i] += h / 6.0 * (k[7, i] + k[3, i])
+
+
+@kernel("void(float64[::1], float64[::1], float64[::1], float64, int64, int64)")
+def step_1(q, qd, tau, dt, substeps, method):
+    step_work(q, qd, tau, dt, substeps, method, np.empty((N, N)), np.empty((9, N)))
+
+
+@kernel("void(float64[:, ::1], float64[:, ::1], float64[:, ::1], float64, int64, int64)")
+def step_b(q, qd, tau, dt, substeps, method):
+    Mw = np.empty((N, N))
+    k = np.empty((9, N))
+    for b in range(q.shape[0]):
+        step_work(q[b], qd[b], tau[b], dt, substeps, method, Mw, k)
