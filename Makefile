@@ -8,7 +8,10 @@ PY      = $(VENV)/bin/python
 # stable-baselines3 does not pull a multi-GB CUDA build. Elsewhere: make TORCH=torch
 TORCH  ?= torch==2.13.0
 
-.PHONY: demo test lint bench notebooks clean
+# The oldest Gymnasium the project supports (pyproject's floor), run over the env tests in the same venv.
+GYM_OLDEST ?= 1.1.0
+
+.PHONY: demo test test-oldest lint bench notebooks clean
 
 $(VENV)/.installed-%: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -23,6 +26,11 @@ demo: $(VENV)/.installed-dev
 test: $(VENV)/.installed-dev
 	$(PY) -m pytest -q -n 2
 
+test-oldest: $(VENV)/.installed-dev
+	rm -rf .gym-oldest && $(PY) -m pip install -q --no-deps --target .gym-oldest "gymnasium==$(GYM_OLDEST)"
+	PYTHONPATH=.gym-oldest $(PY) -c "import gymnasium; assert gymnasium.__version__ == '$(GYM_OLDEST)', gymnasium.__version__"
+	PYTHONPATH=.gym-oldest $(PY) -m pytest -q -n 2 tests/test_envs.py tests/test_house.py
+
 lint: $(VENV)/.installed-dev
 	$(VENV)/bin/ruff check mr_gym symbolic envs tests benchmarks
 	$(VENV)/bin/ruff format --check mr_gym symbolic envs tests benchmarks
@@ -34,4 +42,4 @@ bench: $(VENV)/.installed-dev
 	$(PY) benchmarks/run_all.py
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis
+	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis .gym-oldest

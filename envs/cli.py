@@ -1,12 +1,14 @@
 """``mr-gym``: train, evaluate and render stable-baselines3 agents on mr-gym's environments.
 
     mr-gym train --env mr/Reach2R-v0 --algo sac --timesteps 50000 --seed 0 --out runs/reach2r-sac
+    mr-gym train --resume runs/reach2r-sac     # after Ctrl-C or a crash: on to the run's total steps
     mr-gym eval --run runs/reach2r-sac [--episodes 100] [--checkpoint STEPS]
     mr-gym render --run runs/reach2r-sac [--gif runs/reach2r-sac/policy.gif]
     mr-gym demo
 
 This module only parses the command line into :mod:`mr_gym.envs.training`'s types; a run that
-cannot be done is one line ``mr-gym: ...`` on stderr and exit status 2. Tuned defaults per env
+cannot be done is one line ``mr-gym: ...`` on stderr and exit status 2 (an interrupted run: 130,
+after saving it). Tuned defaults per env
 and algorithm are in ``envs/hyperparams.toml``.
 """
 
@@ -16,7 +18,7 @@ import argparse
 import sys
 
 from . import ENV_IDS
-from .training import ALGORITHMS, RunConfig, RunError, TrainOptions, parse_pairs
+from .training import ALGORITHMS, RunConfig, RunError, RunInterrupted, TrainOptions, parse_pairs
 
 __all__ = ["main", "parser"]
 
@@ -25,11 +27,12 @@ def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="mr-gym", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     t = sub.add_parser("train", help="train an agent; writes a run folder")
-    t.add_argument("--env", required=True, help=f"one of {', '.join(ENV_IDS)}")
-    t.add_argument("--algo", required=True, help=f"one of {', '.join(ALGORITHMS)}")
+    t.add_argument("--env", help=f"one of {', '.join(ENV_IDS)}")
+    t.add_argument("--algo", help=f"one of {', '.join(ALGORITHMS)}")
     t.add_argument("--timesteps", type=int, default=50_000)
     t.add_argument("--seed", type=int, default=0)
-    t.add_argument("--out", required=True)
+    t.add_argument("--out", help="the run folder")
+    t.add_argument("--resume", metavar="RUN", help="continue an interrupted run folder to its total steps")
     t.add_argument("--n-envs", type=int, default=1, help="> 1 trains on the batched physics (SB3VecEnv)")
     t.add_argument("--hp", action="append", default=[], metavar="KEY=VALUE", help="override a hyperparameter")
     t.add_argument("--env-kwarg", action="append", default=[], metavar="KEY=VALUE",
@@ -52,19 +55,30 @@ def parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _options(args) -> TrainOptions:
+    return TrainOptions(
+        eval_episodes=args.eval_episodes, curve_points=args.curve_points, curve_episodes=args.curve_episodes,
+        threads=args.threads, progress=not args.no_progress, force=args.force,
+    )  # fmt: skip
+
+
 def _run(args) -> None:
     from . import training
 
-    if args.cmd == "train":
+    if args.cmd == "train" and args.resume:
+        given = [f for f in ("env", "algo", "out") if getattr(args, f) is not None]
+        if given or args.hp or args.env_kwarg:
+            raise RunError(f"--resume continues a run as its config.json says; drop {', '.join(given) or '--hp'}")
+        training.resume(args.resume, _options(args))
+    elif args.cmd == "train":
+        missing = [f"--{f}" for f in ("env", "algo", "out") if getattr(args, f) is None]
+        if missing:
+            raise RunError(f"train needs {', '.join(missing)} (or --resume RUN)")
         config = RunConfig.tuned(
             args.env, args.algo, overrides=parse_pairs(args.hp, "--hp"), timesteps=args.timesteps, seed=args.seed,
             n_envs=args.n_envs, env_kwargs=parse_pairs(args.env_kwarg, "--env-kwarg"),
         )  # fmt: skip
-        options = TrainOptions(
-            eval_episodes=args.eval_episodes, curve_points=args.curve_points, curve_episodes=args.curve_episodes,
-            threads=args.threads, progress=not args.no_progress, force=args.force,
-        )  # fmt: skip
-        training.train(config, args.out, options)
+        training.train(config, args.out, _options(args))
     elif args.cmd == "eval":
         from .baselines import table
 
@@ -84,7 +98,7 @@ def main(argv=None) -> int:
         _run(args)
     except RunError as e:
         print(f"mr-gym: {e}", file=sys.stderr)
-        raise SystemExit(2) from None
+        raise SystemExit(130 if isinstance(e, RunInterrupted) else 2) from None
     return 0
 
 

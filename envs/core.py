@@ -24,6 +24,7 @@ kinematic: ``q += qd dt`` with ``qd = action * qd_limits``.
 
 from __future__ import annotations
 
+import importlib.util
 import math
 from typing import Any
 
@@ -34,6 +35,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from mr_gym.symbolic import compile_model, robots
+from mr_gym.symbolic.checks import check_flag, check_number
 from mr_gym.symbolic.robots import Robot
 
 from . import kernels
@@ -98,23 +100,47 @@ class ArmTask:
         elif not isinstance(sim, SimSpec) or sim.damping.shape != (self.robot.n,):
             raise ValueError(f"sim must be a SimSpec with one damping value a joint ({self.robot.n}); got {sim!r}")
         self.sim = sim
+        self._damping = np.array(sim.damping, dtype=np.float64)  # a writeable copy: what the kernel reads
+        if sim.integrator == "rk4" and np.any(sim.damping > 0):
+            self._check_explicit_damping()
         self.control = control
         n = self.n = self.robot.n
-        self.gravity_compensation = bool(gravity_compensation)
-        self.ctrl_cost = float(ctrl_cost)
+        self.gravity_compensation = check_flag("gravity_compensation", gravity_compensation)
+        self.ctrl_cost = check_number("ctrl_cost", ctrl_cost)
         self.tau_limits = self.robot.tau_limits.copy()
         self.qd_limits = self.robot.qd_limits.copy()
         lim = self.robot.q_limits
+        #: revolute joints with a full turn of range wrap into [-pi, pi); the others stop at their limits
         self.wrap = (np.linalg.norm(self.robot.Slist[:3], axis=0) > 0.5) & (lim[:, 1] - lim[:, 0] >= 2 * math.pi - 1e-9)
+        self.q_limits = np.ascontiguousarray(lim, dtype=np.float64)
         self.q = np.zeros((self.num, n))
         self.qd = np.zeros((self.num, n))
         self.t = np.zeros(self.num)  # time since reset, seconds
         self.unstable = np.zeros(self.num, bool)
+        self.at_limit = np.zeros(self.num, bool)  # some joint at its position stop after the last step
         self.a = np.zeros((self.num, n))  # the last clipped action
         self.out = np.zeros((self.num, len(self.info_keys) + 2))
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n,), np.float32)
         self.parallel = self.num >= kernels.PARALLEL_MIN_BATCH
         self._physics = kernels.physics_kernel(self.model, parallel=self.parallel)
+
+    def _check_explicit_damping(self):
+        """RK4 evaluates the damping explicitly: it is stable only while ``h * lambda_max(M^-1 B) < 2.78``. Past
+        that the motion would be an artefact of the integrator (the speed limiter would hide the blow-up), so
+        it is refused here; semi-implicit Euler treats damping implicitly and takes any."""
+        import scipy.linalg
+
+        lim = np.clip(self.robot.q_limits, -math.pi, math.pi)
+        qs = np.random.default_rng(0).uniform(lim[:, 0], lim[:, 1], (64, self.robot.n))
+        B = np.diag(self.sim.damping)
+        rate = max(scipy.linalg.eigh(B, M, eigvals_only=True).max() for M in self.model.mass_matrix(qs))
+        if self.sim.dt / self.sim.substeps * rate > 2.5:
+            need = math.ceil(self.sim.dt * rate / 2.5)
+            raise ValueError(
+                f"damping {self.sim.damping.tolist()} is too stiff for integrator='rk4' at a substep of "
+                f"{self.sim.dt / self.sim.substeps:g} s (h * lambda_max(M^-1 B) = {self.sim.dt / self.sim.substeps * rate:.3g} "
+                f"> 2.5); use integrator='euler' (damping implicit) or substeps >= {need}"
+            )
 
     # the simulation settings, read from the spec
     dt = property(lambda self: self.sim.dt, doc="Seconds a control step.")
@@ -124,6 +150,10 @@ class ArmTask:
 
     # ----- what subclasses provide
     single_observation_space: gym.Space
+    #: the ``reset(options=...)`` keys a task takes, each with its kind: ``"joints"`` (``(n,)``, non-wrapping
+    #: joints within their limits), ``"speeds"`` (``(n,)``, within ``qd_limits``), ``"point"`` (a task-space
+    #: point, ``(len(dims),)``, within the arm's reach)
+    reset_options: dict = {}
 
     def _sample(self, i: int, rng: np.random.Generator, options: dict | None) -> None:
         raise NotImplementedError
@@ -151,18 +181,57 @@ class ArmTask:
         self.a[...] = a
         sim = self.sim
         bad = self._physics(
-            self.q, self.qd, self.a, self.tau_limits, self.qd_limits, sim.damping, self.wrap, sim.dt,
-            sim.substeps, sim.method, self.control == "velocity", self.gravity_compensation, self.unstable,
+            self.q, self.qd, self.a, self.tau_limits, self.qd_limits, self._damping, self.wrap, self.q_limits,
+            sim.dt, sim.substeps, sim.method, self.control == "velocity", self.gravity_compensation, self.unstable,
+            self.at_limit,
         )  # fmt: skip
         if bad:
             raise ValueError(f"action contains NaN or infinite entries ({bad})")
         self.t += sim.dt
 
+    def checked_options(self, options) -> dict:
+        """``reset`` options as float arrays, each checked (shape, finite, within limits or reach); an unknown
+        key or a bad value is a ``ValueError`` that names it. Nothing is reset unless all of them pass."""
+        if options is None:
+            return {}
+        if not isinstance(options, dict):
+            raise ValueError(f"options must be a dict; got {type(options).__name__}")
+        unknown = sorted(set(options) - set(self.reset_options))
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {unknown}; this task takes {sorted(self.reset_options)}")
+        out = {}
+        for key, value in options.items():
+            kind = self.reset_options[key]
+            shape = (len(self.dims),) if kind == "point" else (self.n,)
+            try:
+                a = np.array(value, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise ValueError(f"options[{key!r}] must be numbers of shape {shape}; got {value!r}") from None
+            if a.shape != shape:
+                raise ValueError(f"options[{key!r}] must have shape {shape}; got {a.shape}")
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"options[{key!r}] contains NaN or infinite entries: {a.tolist()}")
+            lim = self.q_limits
+            if kind == "joints" and np.any(~self.wrap & ((a < lim[:, 0]) | (a > lim[:, 1]))):
+                raise ValueError(f"options[{key!r}] = {a.tolist()} leaves the joint limits {lim.tolist()}")
+            if kind == "speeds" and np.any(np.abs(a) > self.qd_limits):
+                raise ValueError(f"options[{key!r}] = {a.tolist()} exceeds the speed limits {self.qd_limits.tolist()}")
+            if kind == "point" and np.linalg.norm(a) > self.reach:
+                raise ValueError(f"options[{key!r}] = {a.tolist()} is out of the arm's reach ({self.reach:.3g})")
+            out[key] = a
+        return out
+
+    def within_limits(self, q):
+        """``q`` with its non-wrapping joints clipped into their limits (for sampled starts and goals)."""
+        return np.where(self.wrap, q, np.clip(q, self.q_limits[:, 0], self.q_limits[:, 1]))
+
     # ----- the API the envs call
     def reset(self, idx, rngs, options=None) -> None:
+        options = self.checked_options(options)
         for i in idx:
             self.t[i] = 0.0
             self.unstable[i] = False
+            self.at_limit[i] = False
             self.a[i] = 0.0
             self._sample(i, rngs[i], options)
         self._compute()
@@ -182,12 +251,16 @@ class ArmTask:
         if i is None:
             d = {k: self.out[:, c + 1].copy() for c, k in enumerate(self.info_keys)}
             d["is_success"] = self.out[:, -1] > 0.5
+            if not self.wrap.all():
+                d["at_limit"] = self.at_limit.copy()
             if self.unstable.any():
                 d["reason"] = np.where(self.unstable, UNSTABLE, "")
             return d
         row = self.out[i]
         d = {k: float(row[c + 1]) for c, k in enumerate(self.info_keys)}
         d["is_success"] = bool(row[-1] > 0.5)
+        if not self.wrap.all():
+            d["at_limit"] = bool(self.at_limit[i])
         if self.unstable[i]:
             d["reason"] = UNSTABLE
         return d
@@ -201,10 +274,22 @@ def _check_render_mode(render_mode, modes):
         raise ValueError(f"render_mode must be one of {modes} or None; got {render_mode!r}")
 
 
-class ArmEnv(gym.Env):
-    """One arm (a task with ``B = 1``): the base of every registered single environment."""
+def _render_modes() -> list[str]:
+    """``"rgb_array"`` (Pillow, always installed), and ``"human"`` where matplotlib is there to show a window."""
+    try:
+        has_matplotlib = importlib.util.find_spec("matplotlib") is not None
+    except (ImportError, ValueError):
+        has_matplotlib = False
+    return ["rgb_array", "human"] if has_matplotlib else ["rgb_array"]
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
+
+class ArmEnv(gym.Env):
+    """One arm (a task with ``B = 1``): the base of every registered single environment.
+
+    ``render_mode="human"`` is offered only where matplotlib is installed (the ``notebooks`` or ``rl``
+    extra), so a base install advertises only what it can do."""
+
+    metadata = {"render_modes": _render_modes(), "render_fps": 50}
     task_class: type[ArmTask] = ArmTask
 
     def __init__(self, render_mode: str | None = None, **kwargs):

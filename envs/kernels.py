@@ -51,16 +51,21 @@ PARALLEL_MIN_BATCH = 64
 
 
 def physics_kernel(model, parallel: bool = False):
-    """``physics(q, qd, a, tau_lim, qd_lim, damping, wrap, dt, substeps, method, velocity, gravity_comp, unstable)``.
+    """``physics(q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim, dt, substeps, method, velocity, gravity_comp,
+    unstable, at_limit)``.
 
     In place, for each arm ``b``: clip ``a[b]`` to [-1, 1]; torque control integrates
-    ``tau = a tau_lim (+ g(q)) - damping qd``, re-evaluated every substep, with the
-    model's ``step_work``; velocity control sets ``qd = a qd_lim`` and ``q += dt qd``.
-    Speeds are limited to ``qd_lim``, a state that left the finite numbers is
-    restored and flagged in ``unstable``, revolute angles (``wrap``) are wrapped
-    into [-pi, pi). Returns the count of non-finite actions, having changed
-    nothing if it is not zero (the caller raises). ``parallel=True`` splits the
-    batch into one chunk per thread; each arm's arithmetic is the same either way.
+    ``M qdd = a tau_lim (+ g(q)) - c - g - damping qd`` with the model's ``step_work`` one
+    substep at a time (compensation re-evaluated every substep; the damping implicit in
+    semi-implicit Euler, at every stage in RK4); velocity control sets ``qd = a qd_lim`` and
+    ``q += dt qd``. Joints that do not wrap (prismatic joints, revolute joints whose range is
+    less than a turn) stop at ``q_lim``: the position is held at the limit and the speed into
+    it removed (an inelastic stop: it takes energy out, never puts it in), flagged per arm in
+    ``at_limit``. Speeds are limited to ``qd_lim``; a state that left the finite numbers is
+    restored and flagged in ``unstable``; revolute angles (``wrap``) are wrapped into
+    [-pi, pi). Returns the count of non-finite actions, having changed nothing if it is not
+    zero (the caller raises). ``parallel=True`` splits the batch into one chunk per thread;
+    each arm's arithmetic is the same either way.
     """
     key = ("physics", str(model.source_path), parallel)
     if key in _BUILT:
@@ -69,7 +74,25 @@ def physics_kernel(model, parallel: bool = False):
     grav1 = model.kernels.gravity_forces_1
 
     @njit(nogil=True)
-    def arms(lo, hi, q, qd, a, tau_lim, qd_lim, damping, wrap, dt, substeps, method, velocity, gravity_comp, unstable):
+    def stops(q, qd, wrap, q_lim):
+        """Hold the non-wrapping joints within their limits; whether any is at a stop."""
+        hit = False
+        for j in range(q.shape[0]):
+            if wrap[j]:
+                continue
+            if q[j] <= q_lim[j, 0]:
+                q[j] = q_lim[j, 0]
+                qd[j] = max(qd[j], 0.0)
+                hit = True
+            elif q[j] >= q_lim[j, 1]:
+                q[j] = q_lim[j, 1]
+                qd[j] = min(qd[j], 0.0)
+                hit = True
+        return hit
+
+    @njit(nogil=True)
+    def arms(lo, hi, q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim, dt, substeps, method, velocity, gravity_comp,
+             unstable, at_limit):  # fmt: skip
         n = q.shape[1]
         tau = np.empty(n)
         g = np.zeros(n)
@@ -82,23 +105,27 @@ def physics_kernel(model, parallel: bool = False):
                 a[b, j] = min(1.0, max(-1.0, a[b, j]))
                 q0[j] = q[b, j]
                 qd0[j] = qd[b, j]
+            hit = False
             if velocity:
                 for j in range(n):
                     qd[b, j] = a[b, j] * qd_lim[j]
                     q[b, j] += dt * qd[b, j]
-            else:  # damping (and compensation) re-evaluated every substep: they are physics, not the controller
+                hit = stops(q[b], qd[b], wrap, q_lim)
+            else:  # compensation and damping re-evaluated every substep: they are physics, not the controller
                 h = dt / substeps
                 for _ in range(substeps):
                     if gravity_comp:
                         grav1(q[b], g)
                     for j in range(n):
-                        tau[j] = a[b, j] * tau_lim[j] + g[j] - damping[j] * qd[b, j]
-                    step_work(q[b], qd[b], tau, h, 1, method, Mw, work)
+                        tau[j] = a[b, j] * tau_lim[j] + g[j]
+                    step_work(q[b], qd[b], tau, damping, h, 1, method, Mw, work)
+                    hit = stops(q[b], qd[b], wrap, q_lim) or hit
             finite = True
             for j in range(n):
                 qd[b, j] = min(qd_lim[j], max(-qd_lim[j], qd[b, j]))
                 finite = finite and math.isfinite(q[b, j]) and math.isfinite(qd[b, j])
             unstable[b] = not finite
+            at_limit[b] = hit and finite
             for j in range(n):
                 if not finite:
                     q[b, j] = q0[j]
@@ -107,7 +134,8 @@ def physics_kernel(model, parallel: bool = False):
                     q[b, j] = (q[b, j] + math.pi) % (2.0 * math.pi) - math.pi
 
     @njit(nogil=True, parallel=parallel)
-    def physics(q, qd, a, tau_lim, qd_lim, damping, wrap, dt, substeps, method, velocity, gravity_comp, unstable):
+    def physics(q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim, dt, substeps, method, velocity, gravity_comp,
+                unstable, at_limit):  # fmt: skip
         B, n = q.shape
         bad_actions = 0
         for b in range(B):  # check everything before changing anything
@@ -118,8 +146,8 @@ def physics_kernel(model, parallel: bool = False):
             return bad_actions
         chunks = numba.get_num_threads() if parallel else 1
         for c in numba.prange(chunks):
-            arms(c * B // chunks, (c + 1) * B // chunks, q, qd, a, tau_lim, qd_lim, damping, wrap, dt, substeps,
-                 method, velocity, gravity_comp, unstable)  # fmt: skip
+            arms(c * B // chunks, (c + 1) * B // chunks, q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim, dt,
+                 substeps, method, velocity, gravity_comp, unstable, at_limit)  # fmt: skip
         return 0
 
     _BUILT[key] = physics

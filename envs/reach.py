@@ -5,6 +5,8 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
+from mr_gym.symbolic.checks import check_number
+
 from . import kernels
 from .core import ArmEnv, ArmTask, ArmVectorEnv
 from .layout import ObsLayout
@@ -17,7 +19,7 @@ def sample_around_home(task, rng, spread):
     if task.home is None:
         lim = task.robot.q_limits
         return rng.uniform(lim[:, 0], lim[:, 1])
-    return task.home + rng.uniform(-spread, spread, task.n)
+    return task.within_limits(task.home + rng.uniform(-spread, spread, task.n))
 
 
 class ReachTask(ArmTask):
@@ -25,13 +27,23 @@ class ReachTask(ArmTask):
 
     name = "reach"
     info_keys = ("distance", "reward_dist", "reward_ctrl")
+    reset_options = {"target": "point", "q": "joints", "qd": "speeds"}
 
-    def __init__(self, num=1, robot="planar_2r", *, distance_weight=1.0, success_threshold=None, home=None, **kwargs):
+    def __init__(
+        self,
+        num=1,
+        robot="planar_2r",
+        *,
+        distance_weight: float = 1.0,
+        success_threshold: float | None = None,
+        home=None,
+        **kwargs,
+    ):
         super().__init__(num, robot, **kwargs)
-        self.distance_weight = float(distance_weight)
+        self.distance_weight = check_number("distance_weight", distance_weight)
         if success_threshold is None:  # 5 % of the arm's length: 10 cm for the 2R, 12 cm for the 3R, 5 cm for the UR5
             success_threshold = 0.05 * (float(self.robot.M[0, 3]) if self.robot.planar else 1.0)
-        self.success_threshold = float(success_threshold)
+        self.success_threshold = check_number("success_threshold", success_threshold, positive=True)
         r = self.robot
         if r.planar:  # the links' lengths
             self.reach = float(r.M[0, 3])
@@ -67,7 +79,6 @@ class ReachTask(ArmTask):
         return rho >= 0.2 and p[2] >= 0.05
 
     def _sample(self, i, rng, options):
-        options = options or {}
         for _ in range(1000):
             qt = sample_around_home(self, rng, 1.2)
             p = self.model.fk(qt)[:3, 3]
@@ -76,12 +87,9 @@ class ReachTask(ArmTask):
         self.q[i] = sample_around_home(self, rng, 0.3)
         self.qd[i] = 0.0
         self.target[i] = p[self.dims]
-        if "target" in options:
-            self.target[i] = np.asarray(options["target"], float)[: len(self.dims)]
-        if "q" in options:
-            self.q[i] = np.asarray(options["q"], float)
-        if "qd" in options:
-            self.qd[i] = np.asarray(options["qd"], float)
+        for key, where in (("target", self.target), ("q", self.q), ("qd", self.qd)):
+            if key in options:
+                where[i] = options[key]
 
     # ----- observation and reward
     def _compute(self):
@@ -101,7 +109,7 @@ class GoalReachTask(ReachTask):
 
     name = "goal_reach"
 
-    def __init__(self, num=1, robot="ur5", *, reward_type="sparse", **kwargs):
+    def __init__(self, num=1, robot="ur5", *, reward_type: str = "sparse", **kwargs):
         if reward_type not in ("sparse", "dense"):
             raise ValueError(f"reward_type must be 'sparse' or 'dense'; got {reward_type!r}")
         self.reward_type = reward_type

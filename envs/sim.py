@@ -11,11 +11,11 @@ the same spec to compensate the damping they must overcome.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from mr_gym.symbolic.checks import check_count, check_number
 from mr_gym.symbolic.robots import Robot
 
 __all__ = ["INTEGRATORS", "SimSpec"]
@@ -42,18 +42,14 @@ class SimSpec:
     damping: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self):
-        if not (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and self.dt > 0):
-            raise ValueError(f"dt must be positive and finite (seconds); got {self.dt!r}")
-        if isinstance(self.substeps, bool) or int(self.substeps) != self.substeps or self.substeps < 1:
-            raise ValueError(f"substeps must be a positive integer; got {self.substeps!r}")
+        object.__setattr__(self, "dt", check_number("dt", self.dt, positive=True))
+        object.__setattr__(self, "substeps", check_count("substeps", self.substeps))
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}; got {self.integrator!r}")
         b = np.array(self.damping, dtype=float).reshape(-1)
         if not np.all(np.isfinite(b)) or np.any(b < 0):
             raise ValueError(f"damping must be finite and non-negative; got {self.damping!r}")
         b.setflags(write=False)
-        object.__setattr__(self, "dt", float(self.dt))
-        object.__setattr__(self, "substeps", int(self.substeps))
         object.__setattr__(self, "damping", b)
 
     @classmethod

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 
+from mr_gym.symbolic.checks import check_number
+
 from . import kernels
 from .core import ArmEnv, ArmTask, ArmVectorEnv
 from .layout import ObsLayout
@@ -20,18 +22,19 @@ class TrackTask(ArmTask):
 
     name = "track"
     info_keys = ("tracking_error", "reward_track", "reward_ctrl")
+    reset_options = {"q_start": "joints", "q_goal": "joints"}
 
     def __init__(
         self,
         num=1,
         robot="planar_2r",
         *,
-        hold=0.5,
-        duration=2.0,
-        max_move=1.0,
-        tracking_weight=1.0,
-        success_threshold=0.05,
-        episode_seconds=4.0,
+        hold: float = 0.5,
+        duration: float = 2.0,
+        max_move: float = 1.0,
+        tracking_weight: float = 1.0,
+        success_threshold: float = 0.05,
+        episode_seconds: float = 4.0,
         home=None,
         **kwargs,
     ):
@@ -39,10 +42,12 @@ class TrackTask(ArmTask):
         super().__init__(num, robot, **kwargs)
         if kwargs.get("control", "torque") != "torque":
             raise ValueError("the tracking task is torque control: control must be 'torque'")
-        self.hold, self.duration, self.max_move = float(hold), float(duration), float(max_move)
-        self.tracking_weight = float(tracking_weight)
-        self.success_threshold = float(success_threshold)
-        self.episode_seconds = float(episode_seconds)
+        self.hold = check_number("hold", hold)
+        self.duration = check_number("duration", duration, positive=True)
+        self.max_move = check_number("max_move", max_move)
+        self.tracking_weight = check_number("tracking_weight", tracking_weight)
+        self.success_threshold = check_number("success_threshold", success_threshold, positive=True)
+        self.episode_seconds = check_number("episode_seconds", episode_seconds, positive=True)
         self.home = self.robot.home if home is None else np.asarray(home, float)
         self.q_start = np.zeros((self.num, self.n))
         self.q_goal = np.zeros((self.num, self.n))
@@ -59,11 +64,10 @@ class TrackTask(ArmTask):
         self._kernel = kernels.track
 
     def _sample(self, i, rng, options):
-        options = options or {}
         qa = sample_around_home(self, rng, 0.5)
-        qb = qa + rng.uniform(-self.max_move, self.max_move, self.n)
-        self.q_start[i] = np.asarray(options.get("q_start", qa), float)
-        self.q_goal[i] = np.asarray(options.get("q_goal", qb), float)
+        qb = self.within_limits(qa + rng.uniform(-self.max_move, self.max_move, self.n))
+        self.q_start[i] = options.get("q_start", qa)
+        self.q_goal[i] = options.get("q_goal", qb)
         self.q[i] = self.q_start[i]
         self.qd[i] = 0.0
 

@@ -104,7 +104,7 @@ class _Numeric:
 
     @staticmethod
     def norm(v):
-        return float(np.linalg.norm(v))
+        return math.hypot(*np.ravel(v))  # scaled inside: no overflow for |v| up to the largest float
 
     @staticmethod
     def is_zero(x, tol=1e-12):

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._backend import NUMPY, backend_of
+from .checks import check_count, check_number
 from .kinematics import fkin_body, fkin_space, jacobian_body, jacobian_space
 from .rigid_motions import adjoint, checked_transform, matrix_log6, se3_to_vec, trans_inv
 
@@ -127,6 +128,7 @@ def newton_raphson(f, jacobian, x_desired, theta0, tol: float = 1e-9, max_iterat
     """
     theta = NUMPY.mat(theta0, (None,), "theta0").copy()
     xd = NUMPY.mat(x_desired, (None,), "x_desired")
+    tol, max_iterations = check_number("tol", tol), check_count("max_iterations", max_iterations, 0)
     for i in range(max_iterations + 1):
         e = xd - np.asarray(f(theta), dtype=float)
         if np.linalg.norm(e) < tol:
@@ -147,6 +149,8 @@ def _ikin(M, Xlist, T, thetalist0, eomg, ev, max_iterations, frame):
     T = checked_transform(NUMPY, T, "T")
     X = NUMPY.mat(Xlist, (6, None), "Blist" if frame == "body" else "Slist")
     theta = NUMPY.mat(thetalist0, (X.shape[1],), "thetalist0").copy()
+    eomg, ev = check_number("eomg", eomg), check_number("ev", ev)
+    max_iterations = check_count("max_iterations", max_iterations, 0)
     fk, jac = (fkin_body, jacobian_body) if frame == "body" else (fkin_space, jacobian_space)
     for i in range(max_iterations + 1):
         Tsb = fk(M, X, theta)
@@ -220,6 +224,9 @@ def ikin(
     T = checked_transform(NUMPY, T, "T")
     S = NUMPY.mat(Slist, (6, None), "Slist")
     n = S.shape[1]
+    eomg, ev = check_number("eomg", eomg, positive=True), check_number("ev", ev, positive=True)
+    max_iterations, restarts = check_count("max_iterations", max_iterations), check_count("restarts", restarts, 0)
+    damping = check_number("damping", damping, positive=True)
     rng = np.random.default_rng(seed)
     if joint_limits is None:
         lo, hi = np.full(n, -math.pi), np.full(n, math.pi)

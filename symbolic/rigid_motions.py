@@ -109,7 +109,7 @@ def so3_to_vec(so3mat):
     """The vector ``omega`` of a skew-symmetric matrix ``[omega]`` (inverse of :func:`vec_to_so3`)."""
     xp = backend_of(so3mat)
     m = xp.mat(so3mat, (3, 3), "so3mat")
-    if not xp.symbolic and np.max(np.abs(m + m.T)) > ROTATION_TOL:
+    if not xp.symbolic and np.max(np.abs(m + m.T)) > ROTATION_TOL * max(1.0, np.max(np.abs(m))):
         raise ValueError("so3mat is not skew-symmetric")
     return xp.vec([m[2, 1], m[0, 2], m[1, 0]])
 
@@ -264,6 +264,10 @@ def se3_to_vec(se3mat):
     """The twist ``(omega, v)`` of ``[V]`` in se(3) (inverse of :func:`vec_to_se3`)."""
     xp = backend_of(se3mat)
     m = xp.mat(se3mat, (4, 4), "se3mat")
+    if not xp.symbolic:
+        top = m[:3, :3]
+        if np.max(np.abs(top + top.T)) > ROTATION_TOL * max(1.0, np.max(np.abs(m))) or np.any(m[3] != 0):
+            raise ValueError("se3mat is not in se(3): it must be [[[omega], v], [0, 0]] with [omega] skew-symmetric")
     return xp.vec([m[2, 1], m[0, 2], m[1, 0], m[0, 3], m[1, 3], m[2, 3]])
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import re
 from dataclasses import dataclass, field
 from functools import reduce
 
@@ -18,6 +19,9 @@ import numpy as np
 from .rigid_motions import distance_to_so3
 
 __all__ = ["ROBOTS", "Robot", "planar_2r", "planar_3r", "spatial_inertia", "ur5"]
+
+
+_NAME = re.compile(r"[A-Za-z0-9_.\-]+")
 
 
 def spatial_inertia(I_b, mass):
@@ -72,6 +76,11 @@ class Robot:
     planar: bool = False  # joints about parallel z axes, motion in the xy-plane (for drawing)
 
     def __post_init__(self):
+        if not isinstance(self.name, str) or not _NAME.fullmatch(self.name) or ".." in self.name:
+            raise ValueError(
+                f"name must be a string of letters, digits, '_', '-' or '.' (it names the robot's cache file); "
+                f"got {self.name!r}"
+            )
         S = np.array(self.Slist, dtype=float)
         if S.ndim != 2 or S.shape[0] != 6 or S.shape[1] < 1:
             raise ValueError(f"Slist must be 6 x n with n >= 1; got shape {S.shape}")
@@ -114,8 +123,15 @@ class Robot:
             m = G[3, 3]
             if m <= 0 or np.abs(G[3:, 3:] - m * np.eye(3)).max() > 1e-12:
                 raise ValueError(f"Glist[{i}] must have a positive mass m I in its lower-right block")
-            if np.linalg.eigvalsh(G[:3, :3]).min() < -1e-12:
+            moments = np.linalg.eigvalsh(G[:3, :3])  # principal moments, ascending
+            scale = max(moments.max(), 1e-300)
+            if moments.min() < -1e-12 * scale:
                 raise ValueError(f"Glist[{i}] has a rotational inertia that is not positive semi-definite")
+            if moments[0] + moments[1] < moments[2] * (1 - 1e-9) - 1e-12:
+                raise ValueError(
+                    f"Glist[{i}]'s principal moments {moments.tolist()} violate the triangle inequality "
+                    "I1 + I2 >= I3 that every rigid body's satisfy"
+                )
         if np.any(self.q_limits[:, 0] >= self.q_limits[:, 1]):
             raise ValueError("q_limits rows must be [low, high] with low < high")
         if np.any(self.qd_limits <= 0) or np.any(self.tau_limits <= 0):

@@ -136,13 +136,24 @@ def test_the_template_is_a_real_module_that_solves_and_integrates():
     t.forward_dynamics_1(np.zeros(2), np.zeros(2), tau, qdd)
     np.testing.assert_array_equal(qdd, tau)
     dt, k = 0.1, 4
+    none = np.zeros(2)
     q, qd = np.zeros(2), np.zeros(2)
-    t.step_1(q, qd, tau, dt, k, 0)  # semi-implicit Euler: qd_i = i h tau, q = h^2 tau (1 + ... + k)
+    t.step_1(q, qd, tau, none, dt, k, 0)  # semi-implicit Euler: qd_i = i h tau, q = h^2 tau (1 + ... + k)
     np.testing.assert_allclose(qd, dt * tau, rtol=1e-12)
     np.testing.assert_allclose(q, (dt / k) ** 2 * tau * k * (k + 1) / 2, rtol=1e-12)
     q, qd = np.zeros(2), np.zeros(2)
-    t.step_1(q, qd, tau, dt, 1, 1)  # RK4 is exact for constant acceleration
+    t.step_1(q, qd, tau, none, dt, 1, 1)  # RK4 is exact for constant acceleration
     np.testing.assert_allclose(q, 0.5 * dt**2 * tau, rtol=1e-12)
+    # implicit damping (unit masses): qd' = (qd + h tau) / (1 + h b) each step, stable and monotone for any b
+    b = np.array([1e6, 3.0])
+    q, qd = np.zeros(2), np.array([2.0, -1.0])
+    t.step_1(q, qd, np.zeros(2), b, dt, 1, 0)
+    np.testing.assert_allclose(qd, np.array([2.0, -1.0]) / (1 + dt * b), rtol=1e-9)  # qd (1 - hb/(1+hb)): rounding
+    # RK4 with the damping at every stage: one step of x' = -b x is the 4th-order Taylor polynomial of e^{-b h}
+    q, qd = np.zeros(2), np.array([2.0, -1.0])
+    t.step_1(q, qd, np.zeros(2), np.array([3.0, 0.5]), dt, 1, 1)
+    z = -np.array([3.0, 0.5]) * dt
+    np.testing.assert_allclose(qd, np.array([2.0, -1.0]) * (1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24), rtol=1e-12)
 
 
 def test_generated_modules_are_the_template_around_the_robots_kernels():

@@ -156,16 +156,19 @@ def test_parallel_batches_equal_serial_ones():
 
 
 def test_env_physics_is_the_compiled_model():
-    """One torque step equals semi-implicit Euler on model.forward_dynamics with the env's damping."""
+    """One torque step equals semi-implicit Euler with the damping implicit, written here from the model's M and
+    h = c + g: (M + h B) qdd = tau - h - B qd, then qd += h qdd, q += h qd (so M (qd' - qd) = h (tau - h - B qd'))."""
     env = gym.make("mr/Reach3R-v0").unwrapped
-    env.reset(seed=0)
+    env.reset(seed=0, options={"qd": [1.0, -2.0, 3.0]})
     t = env.task
     q, qd = t.q[0].copy(), t.qd[0].copy()
     a = np.array([0.3, -0.5, 0.8], np.float32)
     env.step(a)
     h = t.dt / t.substeps
+    B = np.diag(t.sim.damping)
     for _ in range(t.substeps):
-        qdd = t.model.forward_dynamics(q, qd, a.astype(float) * t.tau_limits - t.damping * qd)
+        M, bias = t.model.mass_matrix(q), t.model.bias_forces(q, qd)
+        qdd = np.linalg.solve(M + h * B, a.astype(float) * t.tau_limits - bias - B @ qd)
         qd = qd + h * qdd
         q = q + h * qd
     np.testing.assert_allclose(t.qd[0], np.clip(qd, -t.qd_limits, t.qd_limits), atol=1e-12)
@@ -227,7 +230,8 @@ def test_observations_stay_finite_and_in_bounds_under_extreme_actions(env_id):
 
 
 def test_instability_terminates_with_a_reason_and_no_nan():
-    env = gym.make("mr/Reach2R-v0", damping=1e6, substeps=50).unwrapped  # explicit damping far past stability
+    # motors a billion times too strong: the state overflows within a step
+    env = gym.make("mr/Reach2R-v0", robot_kwargs={"gravity": envs.TABLE, "tau_limits": (1e300, 1e300)}).unwrapped
     env.reset(seed=0)
     obs, r, term, _trunc, info = env.step(np.ones(2, np.float32))
     assert term and "unstable" in info["reason"]

@@ -2,11 +2,27 @@
 
 from __future__ import annotations
 
+import inspect
 import json
+import math
+import types
+import typing
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-__all__ = ["HYPERPARAMS", "RunConfig", "RunError", "TrainOptions", "load_hyperparams", "parse_pairs"]
+import gymnasium as gym
+
+__all__ = [
+    "HYPERPARAMS",
+    "RunConfig",
+    "RunError",
+    "TrainOptions",
+    "check_env_kwargs",
+    "count",
+    "env_arguments",
+    "load_hyperparams",
+    "parse_pairs",
+]
 
 HYPERPARAMS = Path(__file__).resolve().parents[1] / "hyperparams.toml"
 
@@ -35,6 +51,59 @@ def parse_pairs(items, flag: str) -> dict:
             out[k.strip()] = _toml(f"x = {v}")["x"]
         except ValueError:  # a bare word is a string: --hp goal_selection_strategy=future
             out[k.strip()] = v
+    return out
+
+
+def env_arguments(env_id: str) -> dict:
+    """The keyword arguments an env id's class takes, each with its declared type (``None``: any value)."""
+    entry = gym.spec(env_id).entry_point
+    module, _, name = entry.partition(":")
+    env_cls = getattr(__import__(module, fromlist=[name]), name)
+    out = {"render_mode": str | None}
+    for klass in reversed(env_cls.task_class.__mro__):
+        if "__init__" not in vars(klass) or klass is object:
+            continue
+        hints = typing.get_type_hints(klass.__init__)
+        for p in inspect.signature(klass.__init__).parameters.values():
+            if p.name not in ("self", "num") and p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL):
+                out[p.name] = hints.get(p.name)
+    return out
+
+
+def _accepts(hint) -> set:
+    """The plain types a type hint allows (``float | None`` -> {float, NoneType})."""
+    if hint is None:
+        return set()
+    if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
+        return {t for h in typing.get_args(hint) for t in _accepts(h)}
+    return {hint}
+
+
+def check_env_kwargs(env_id: str, kwargs: dict) -> dict:
+    """Env arguments checked against the env's signature and declared types (a bool is ``true``/``false`` in any
+    case); returns them with such bools converted. An unknown name or a value of the wrong type is a
+    :class:`RunError` that lists what is valid."""
+    args = env_arguments(env_id)
+    out = {}
+    for key, value in kwargs.items():
+        if key not in args:
+            raise RunError(f"{env_id} takes no argument {key!r}; its arguments are {', '.join(sorted(args))}")
+        allowed = _accepts(args[key])
+        if bool in allowed and isinstance(value, str) and value.lower() in ("true", "false"):
+            value = value.lower() == "true"
+        if value is None and type(None) in allowed:
+            pass
+        elif bool in allowed and not isinstance(value, bool):
+            raise RunError(f"--env-kwarg {key} takes true or false; got {value!r}")
+        elif float in allowed and not (isinstance(value, (int, float)) and not isinstance(value, bool)):
+            raise RunError(f"--env-kwarg {key} takes a number; got {value!r}")
+        elif float in allowed and not math.isfinite(value):
+            raise RunError(f"--env-kwarg {key} must be finite; got {value!r}")
+        elif int in allowed and float not in allowed and not (isinstance(value, int) and not isinstance(value, bool)):
+            raise RunError(f"--env-kwarg {key} takes a whole number; got {value!r}")
+        elif str in allowed and not isinstance(value, str):
+            raise RunError(f"--env-kwarg {key} takes a string; got {value!r}")
+        out[key] = value
     return out
 
 
@@ -71,6 +140,10 @@ class RunConfig:
             raise RunError(f"unknown env {self.env!r}; choose one of {', '.join(envs.ENV_IDS)}")
         if self.algo not in ALGORITHMS:
             raise RunError(f"unknown algorithm {self.algo!r}; choose one of {', '.join(ALGORITHMS)}")
+        count("--timesteps", self.timesteps)
+        count("--n-envs", self.n_envs)
+        count("--seed", self.seed, least=0)
+        object.__setattr__(self, "env_kwargs", check_env_kwargs(self.env, dict(self.env_kwargs)))
 
     @classmethod
     def tuned(cls, env: str, algo: str, *, overrides: dict | None = None, **fields) -> RunConfig:
@@ -103,3 +176,14 @@ class TrainOptions:
     threads: int = 1
     progress: bool = True
     force: bool = False
+
+    def __post_init__(self):
+        for name in ("eval_episodes", "curve_points", "curve_episodes", "threads"):
+            count("--" + name.replace("_", "-"), getattr(self, name))
+
+
+def count(flag: str, value, least: int = 1) -> int:
+    """``value`` if it is a whole number ``>= least``; else a :class:`RunError` naming the flag."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < least:
+        raise RunError(f"{flag} must be a whole number >= {least}; got {value!r}")
+    return value

@@ -9,15 +9,21 @@ then ``os.replace``) with a first line holding the SHA-256 of the rest, under
 an exclusive file lock: processes compiling the same robot at once derive it
 once, the others wait and load. A file whose checksum does not match (a crash
 mid-write, a full disk) is rebuilt. numba keeps its own machine-code cache of
-each kernel in ``__pycache__`` beside the module.
+each kernel in ``__pycache__`` beside the module; a manifest of their checksums,
+written once every kernel is compiled, lets a damaged one be found and rebuilt
+before numba reads it. A valid warm cache is loaded without taking the lock or
+writing anything, so a read-only cache (shared by a lab, baked into an image)
+works; one that cannot be used at all gives one warning and a private cache.
 """
 
 from __future__ import annotations
 
 import contextlib
 import fcntl
+import functools
 import hashlib
 import importlib.util
+import json
 import os
 import sys
 import tempfile
@@ -31,7 +37,11 @@ __all__ = [
     "import_generated",
     "locked",
     "module_path",
+    "numba_cache_intact",
+    "private_cache_dir",
+    "writable_dir",
     "write_atomic",
+    "write_numba_manifest",
 ]
 
 _SYMBOLIC = Path(__file__).resolve().parents[1]
@@ -48,6 +58,7 @@ _GENERATOR_SOURCES = (
 )
 
 
+@functools.cache
 def generator_hash() -> str:
     """A hash of the generator's sources and of the numba, SymEngine and Python versions."""
     import numba
@@ -96,20 +107,77 @@ def checked_source(path: Path) -> str | None:
     return body
 
 
-def write_atomic(path: Path, body: str) -> None:
-    """Write ``body`` to ``path`` behind its checksum line, atomically."""
-    text = f"# sha256: {hashlib.sha256(body.encode()).hexdigest()}\n{body}"
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def write_atomic(path: Path, text: str, checksum: bool = True) -> None:
+    """Write ``text`` to ``path`` (behind its checksum line), atomically, readable as the umask allows
+    (a cache shared by a lab or baked into an image is read by other users)."""
+    if checksum:
+        text = f"# sha256: {hashlib.sha256(text.encode()).hexdigest()}\n{text}"
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
     with os.fdopen(fd, "w") as fh:
         fh.write(text)
+    os.chmod(tmp, 0o666 & ~_umask())
     os.replace(tmp, path)
 
 
+def _numba_files(path: Path) -> list[Path]:
+    return sorted((path.parent / "__pycache__").glob(f"{path.stem}.*"))
+
+
+def _manifest(path: Path) -> Path:
+    return path.with_name(path.stem + ".numba.json")
+
+
 def clear_numba_cache(path: Path) -> None:
-    """Remove numba's cached machine code of the module at ``path``."""
-    for f in (path.parent / "__pycache__").glob(f"{path.stem}.*"):
+    """Remove numba's cached machine code of the module at ``path`` (and its manifest)."""
+    for f in [*_numba_files(path), _manifest(path)]:
         with contextlib.suppress(OSError):
             f.unlink()
+
+
+def write_numba_manifest(path: Path) -> None:
+    """Record the SHA-256 of each of numba's cache files of the module, once every kernel is compiled."""
+    sums = {f.name: hashlib.sha256(f.read_bytes()).hexdigest() for f in _numba_files(path)}
+    write_atomic(_manifest(path), json.dumps(sums, indent=0), checksum=False)
+
+
+def numba_cache_intact(path: Path) -> bool:
+    """Whether numba's cache files of the module are exactly those its manifest recorded, byte for byte.
+
+    numba reads its cache without checking it, and a damaged file can abort the whole process
+    (``LLVM ERROR``), so a module is only imported over a cache that passes this. With
+    ``NUMBA_CACHE_DIR`` set numba keeps its cache elsewhere, and this check is not made.
+    """
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return True
+    try:
+        sums = json.loads(_manifest(path).read_text())
+        files = {f.name: f for f in _numba_files(path)}
+        return set(files) == set(sums) and all(
+            hashlib.sha256(files[name].read_bytes()).hexdigest() == digest for name, digest in sums.items()
+        )
+    except (OSError, ValueError):
+        return False
+
+
+def writable_dir(directory: Path) -> str | None:
+    """``None`` if ``directory`` exists (or can be made) and this process can write there, else the reason."""
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=directory).close()
+    except OSError as e:
+        return f"{type(e).__name__}: {e.strerror or e}"
+    return None
+
+
+def private_cache_dir() -> Path:
+    """A cache of this user's own, where the configured one cannot be used."""
+    return Path(tempfile.gettempdir()) / f"mr-gym-cache-{os.getuid()}"
 
 
 def import_generated(path: Path):

@@ -19,13 +19,25 @@ from __future__ import annotations
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from ..dynamics import Derivation
 from ..robots import Robot
-from .cache import checked_source, clear_numba_cache, import_generated, locked, module_path, write_atomic
+from .cache import (
+    checked_source,
+    clear_numba_cache,
+    import_generated,
+    locked,
+    module_path,
+    numba_cache_intact,
+    private_cache_dir,
+    writable_dir,
+    write_atomic,
+    write_numba_manifest,
+)
 from .generate import generate_source
 
 __all__ = ["CompiledModel", "KernelSet", "compile_model"]
@@ -54,8 +66,9 @@ def _compile_kernel(module, name, path):
     return disp
 
 
-def _load_or_build(robot: Robot, path: Path, progress):
-    path.parent.mkdir(parents=True, exist_ok=True)
+def _build(robot: Robot, path: Path, progress):
+    """Under the lock: (re)generate the module if its checksum fails, (re)compile numba's cache if it is not
+    intact, then import it."""
     with locked(path.with_name(path.name + ".lock")):
         fresh = checked_source(path) is None
         if fresh:
@@ -63,20 +76,47 @@ def _load_or_build(robot: Robot, path: Path, progress):
             _say(progress, f"deriving {robot.name} symbolically (once; cached in {path.parent})")
             body = generate_source(robot, progress=(lambda k: _say(progress, f"  generated {k}")) if progress else None)
             write_atomic(path, body)
-            clear_numba_cache(path)
             _say(progress, f"derived in {time.perf_counter() - t0:.1f} s; compiling with numba")
+        if not fresh and numba_cache_intact(path):
+            return import_generated(path), path  # another process built it while this one waited
+        clear_numba_cache(path)
         module = import_generated(path)
-        if not fresh:
-            return module  # each kernel loads from numba's cache on first use
         t0 = time.perf_counter()
         names = list(module.SIGNATURES)
         for i, name in enumerate(names):
-            _compile_kernel(module, name, path)  # cache hits are milliseconds; misses compile and save
+            _compile_kernel(module, name, path)
             if time.perf_counter() - t0 > 2 and progress and i % 6 == 0:
                 _say(progress, f"  numba {i + 1}/{len(names)}: {name}")
+        write_numba_manifest(path)
         if time.perf_counter() - t0 > 2:
             _say(progress, f"compiled in {time.perf_counter() - t0:.1f} s")
-    return module
+    return module, path
+
+
+_WARNED: set = set()
+
+
+def _load_or_build(robot: Robot, path: Path, progress):
+    """The generated module of ``robot`` and where it is (a private cache if ``path``'s cannot be used)."""
+    if checked_source(path) is not None and numba_cache_intact(path):
+        return import_generated(path), path  # warm: no lock, nothing written (a read-only cache works)
+    problem = writable_dir(path.parent)
+    if problem is not None:  # a file, a read-only folder without this robot, another user's folder
+        fallback = private_cache_dir()
+        if path.parent not in _WARNED:
+            _WARNED.add(path.parent)
+            warnings.warn(
+                f"mr-gym: the model cache {path.parent} cannot be used ({problem}); using {fallback} "
+                "(set MR_GYM_CACHE to choose another)",
+                stacklevel=3,
+            )
+        path = fallback / path.name
+        if checked_source(path) is not None and numba_cache_intact(path):
+            return import_generated(path), path
+        problem = writable_dir(path.parent)
+        if problem is not None:
+            raise RuntimeError(f"mr-gym: no usable model cache: {fallback} ({problem}); set MR_GYM_CACHE") from None
+    return _build(robot, path, progress)
 
 
 def compile_model(robot, *, cache: str | os.PathLike | None = None, progress: bool = True) -> CompiledModel:
@@ -91,10 +131,10 @@ def compile_model(robot, *, cache: str | os.PathLike | None = None, progress: bo
     if not isinstance(robot, Robot):
         raise ValueError(f"robot must be a mr_gym.symbolic.robots.Robot; got {type(robot).__name__}")
     path = module_path(robot, Path(cache) if cache is not None else None)
-    module = _LOADED.get(path)
-    if module is None:
-        module = _LOADED[path] = _load_or_build(robot, path, progress)
-    return CompiledModel(robot, module, path, cache)
+    if path not in _LOADED:
+        _LOADED[path] = _load_or_build(robot, path, progress)
+    module, where = _LOADED[path]
+    return CompiledModel(robot, module, where, cache)
 
 
 class KernelSet:
@@ -269,14 +309,17 @@ class CompiledModel:
         """
         return self._run("forward_dynamics", (self.n,), q, qd, tau)
 
-    def step(self, q, qd, tau, dt: float, substeps: int = 1, method: str = "rk4", inplace: bool = False):
-        """Integrate ``qdd = forward_dynamics(q, qd, tau)`` for ``dt`` seconds under constant ``tau``.
+    def step(self, q, qd, tau, dt: float, substeps: int = 1, method: str = "rk4", inplace: bool = False, damping=None):
+        """Integrate ``M(q) qdd = tau - c(q, qd) - g(q) - B qd`` for ``dt`` seconds under constant ``tau``.
 
         ``method``: ``"rk4"`` (classical Runge-Kutta, 4th order) or ``"euler"``
         (semi-implicit: velocity first, then position; 1st order, one dynamics
-        evaluation per substep). Returns new ``(q, qd)``; with ``inplace=True``
-        the float64 C-contiguous arrays ``q`` and ``qd`` are advanced in place
-        (and returned), which simulators use to avoid copies.
+        evaluation per substep). ``damping``: the joints' viscous friction ``B =
+        diag(damping)`` (default none), evaluated at every RK4 stage and
+        implicit in semi-implicit Euler (stable for any damping). Returns new
+        ``(q, qd)``; with ``inplace=True`` the float64 C-contiguous arrays ``q``
+        and ``qd`` are advanced in place (and returned), which simulators use
+        to avoid copies.
         """
         if method not in _METHODS:
             raise ValueError(f"method must be one of {sorted(_METHODS)}; got {method!r}")
@@ -298,8 +341,11 @@ class CompiledModel:
             raise ValueError(
                 f"q, qd and tau must share a shape ({self.n},) or (B, {self.n}); got {q.shape}, {qd.shape}, {tau.shape}"
             )
+        b = np.zeros(self.n) if damping is None else np.array(np.broadcast_to(damping, (self.n,)), dtype=np.float64)
+        if not (np.all(np.isfinite(b)) and np.all(b >= 0)):
+            raise ValueError(f"damping must be finite and non-negative; got {damping!r}")
         kern = self.kernels["step_1" if q.ndim == 1 else "step_b"]
-        kern(q, qd, tau, float(dt), int(substeps), _METHODS[method])
+        kern(q, qd, tau, b, float(dt), int(substeps), _METHODS[method])
         return q, qd
 
 

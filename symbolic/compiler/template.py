@@ -10,7 +10,8 @@ that the linter reads and the tests import and run on its own.
 
 Forward dynamics is ``M(q) qdd = tau - h(q, qd)`` (Modern Robotics ch 8.3.3)
 solved by a Cholesky factorisation ``M = L L^T`` in place; the integrators are
-semi-implicit Euler (MuJoCo's default) and classical RK4. Every kernel is
+semi-implicit Euler (MuJoCo's default; viscous joint damping treated implicitly,
+so no damping makes it unstable) and classical RK4. Every kernel is
 compiled by numba for the signature it declares in ``SIGNATURES``.
 """
 
@@ -46,12 +47,19 @@ def bias_1(q, qd, M, hw):
 # -- end of stand-ins --
 
 
-@kernel("void(float64[::1], float64[::1], float64[::1], float64[::1], float64[:, ::1], float64[::1])")
-def _solve_fd(q, qd, tau, out, Mw, hw):
-    """``qdd = M^-1 (tau - h)``: Cholesky ``M = L L^T`` in place, then two triangular solves (NaN if ``M`` is not SPD)."""
+@kernel(
+    "void(float64[::1], float64[::1], float64[::1], float64[::1], float64, float64[::1], float64[:, ::1], float64[::1])"
+)
+def _solve_fd(q, qd, tau, b, h, out, Mw, hw):
+    """``qdd = (M + h B)^-1 (tau - h(q, qd) - B qd)`` with ``B = diag(b)`` the viscous joint damping.
+
+    ``h = 0`` is forward dynamics with damping; ``h`` the step of semi-implicit Euler treats the damping
+    implicitly (``M (qd' - qd) = h (tau - bias - B qd')``), stable for any damping. Cholesky ``M = L L^T`` in
+    place, then two triangular solves (NaN if the matrix is not positive definite).
+    """
     bias_1(q, qd, Mw, hw)
     for j in range(N):
-        s = Mw[j, j]
+        s = Mw[j, j] + h * b[j]
         for k in range(j):
             s -= Mw[j, k] * Mw[j, k]
         if s <= 0.0:
@@ -66,7 +74,7 @@ def _solve_fd(q, qd, tau, out, Mw, hw):
                 s -= Mw[i, k] * Mw[j, k]
             Mw[i, j] = s / d
     for i in range(N):
-        s = tau[i] - hw[i]
+        s = tau[i] - hw[i] - b[i] * qd[i]
         for k in range(i):
             s -= Mw[i, k] * out[k]
         out[i] = s / Mw[i, i]
@@ -79,66 +87,71 @@ def _solve_fd(q, qd, tau, out, Mw, hw):
 
 @kernel("void(float64[::1], float64[::1], float64[::1], float64[::1])")
 def forward_dynamics_1(q, qd, tau, out):
-    _solve_fd(q, qd, tau, out, np.empty((N, N)), np.empty(N))
+    _solve_fd(q, qd, tau, np.zeros(N), 0.0, out, np.empty((N, N)), np.empty(N))
 
 
 @kernel("void(float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[:, ::1])")
 def forward_dynamics_b(q, qd, tau, out):
     Mw = np.empty((N, N))
     hw = np.empty(N)
+    b0 = np.zeros(N)
     for b in range(q.shape[0]):
-        _solve_fd(q[b], qd[b], tau[b], out[b], Mw, hw)
+        _solve_fd(q[b], qd[b], tau[b], b0, 0.0, out[b], Mw, hw)
 
 
-@kernel("void(float64[::1], float64[::1], float64[::1], float64, int64, int64, float64[:, ::1], float64[:, ::1])")
-def step_work(q, qd, tau, dt, substeps, method, Mw, k):
-    """Advance (q, qd) in place by substeps of dt/substeps under constant tau.
+@kernel(
+    "void(float64[::1], float64[::1], float64[::1], float64[::1], float64, int64, int64, float64[:, ::1], "
+    "float64[:, ::1])"
+)
+def step_work(q, qd, tau, b, dt, substeps, method, Mw, k):
+    """Advance (q, qd) in place by substeps of dt/substeps under constant tau and viscous joint damping b.
 
-    method 0: semi-implicit Euler (velocity, then position; first order); 1: classical RK4.
+    method 0: semi-implicit Euler (velocity, then position; first order), the damping implicit;
+    1: classical RK4, the damping ``-b qd`` evaluated at every stage.
     Mw (N, N) and k (9, N) are work arrays, so kernels that step in a loop allocate nothing.
     """
     h = dt / substeps
     hw = k[8]
     for _ in range(substeps):
         if method == 0:
-            _solve_fd(q, qd, tau, k[0], Mw, hw)
+            _solve_fd(q, qd, tau, b, h, k[0], Mw, hw)
             for i in range(N):
                 qd[i] += h * k[0, i]
                 q[i] += h * qd[i]
         else:
             # k rows: 0 a1, 1 a2, 2 a3, 3 a4, 4 q_tmp, 5 qd_tmp, 6 acc q-rate, 7 acc qd-rate
-            _solve_fd(q, qd, tau, k[0], Mw, hw)
+            _solve_fd(q, qd, tau, b, 0.0, k[0], Mw, hw)
             for i in range(N):
                 k[4, i] = q[i] + 0.5 * h * qd[i]
                 k[5, i] = qd[i] + 0.5 * h * k[0, i]
                 k[6, i] = qd[i]
                 k[7, i] = k[0, i]
-            _solve_fd(k[4], k[5], tau, k[1], Mw, hw)
+            _solve_fd(k[4], k[5], tau, b, 0.0, k[1], Mw, hw)
             for i in range(N):
                 k[6, i] += 2.0 * k[5, i]
                 k[7, i] += 2.0 * k[1, i]
                 k[4, i] = q[i] + 0.5 * h * k[5, i]
                 k[5, i] = qd[i] + 0.5 * h * k[1, i]
-            _solve_fd(k[4], k[5], tau, k[2], Mw, hw)
+            _solve_fd(k[4], k[5], tau, b, 0.0, k[2], Mw, hw)
             for i in range(N):
                 k[6, i] += 2.0 * k[5, i]
                 k[7, i] += 2.0 * k[2, i]
                 k[4, i] = q[i] + h * k[5, i]
                 k[5, i] = qd[i] + h * k[2, i]
-            _solve_fd(k[4], k[5], tau, k[3], Mw, hw)
+            _solve_fd(k[4], k[5], tau, b, 0.0, k[3], Mw, hw)
             for i in range(N):
                 q[i] += h / 6.0 * (k[6, i] + k[5, i])
                 qd[i] += h / 6.0 * (k[7, i] + k[3, i])
 
 
-@kernel("void(float64[::1], float64[::1], float64[::1], float64, int64, int64)")
-def step_1(q, qd, tau, dt, substeps, method):
-    step_work(q, qd, tau, dt, substeps, method, np.empty((N, N)), np.empty((9, N)))
+@kernel("void(float64[::1], float64[::1], float64[::1], float64[::1], float64, int64, int64)")
+def step_1(q, qd, tau, b, dt, substeps, method):
+    step_work(q, qd, tau, b, dt, substeps, method, np.empty((N, N)), np.empty((9, N)))
 
 
-@kernel("void(float64[:, ::1], float64[:, ::1], float64[:, ::1], float64, int64, int64)")
-def step_b(q, qd, tau, dt, substeps, method):
+@kernel("void(float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[::1], float64, int64, int64)")
+def step_b(q, qd, tau, b, dt, substeps, method):
     Mw = np.empty((N, N))
     k = np.empty((9, N))
-    for b in range(q.shape[0]):
-        step_work(q[b], qd[b], tau[b], dt, substeps, method, Mw, k)
+    for i in range(q.shape[0]):
+        step_work(q[i], qd[i], tau[i], b, dt, substeps, method, Mw, k)

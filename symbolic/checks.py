@@ -1,0 +1,37 @@
+"""Argument checks shared by the numeric functions and the environments: a bad value is a ``ValueError``
+that names the argument, never a silent wrong number (a NaN tolerance, a negative count, ``"False"`` as true)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["check_count", "check_flag", "check_number"]
+
+
+def check_number(name: str, value, *, positive: bool = False, allow_none: bool = False) -> float | None:
+    """``value`` as a float if it is a finite number ``>= 0`` (``> 0`` with ``positive``)."""
+    if value is None and allow_none:
+        return None
+    ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+    if ok:
+        value = float(value)
+        ok = math.isfinite(value) and (value > 0 if positive else value >= 0)
+    if not ok:
+        raise ValueError(f"{name} must be {'positive' if positive else 'non-negative'} and finite; got {value!r}")
+    return value
+
+
+def check_count(name: str, value, least: int = 1) -> int:
+    """``value`` as an int if it is a whole number ``>= least``."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < least:
+        raise ValueError(f"{name} must be a whole number >= {least}; got {value!r}")
+    return int(value)
+
+
+def check_flag(name: str, value) -> bool:
+    """``value`` if it is a bool; a string such as ``"False"`` is an error, never true."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False; got {value!r}")
+    return bool(value)
