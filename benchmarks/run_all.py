@@ -21,6 +21,7 @@ sys.path[:0] = [str(HERE)]
 import dynamics  # noqa: E402
 import envs_speed  # noqa: E402
 import ik  # noqa: E402
+import scaling  # noqa: E402
 
 from mr_gym import envs  # noqa: E402
 from mr_gym.envs import baselines  # noqa: E402
@@ -32,7 +33,7 @@ def block(name: str, text: str) -> str:
     return f"<!-- results:{name} -->\n{text.strip()}\n<!-- /results -->"
 
 
-def targets(dyn: dict, env: dict, base: list[dict], iks: dict) -> str:
+def targets(dyn: dict, env: dict, base: list[dict], iks: dict, scale: dict) -> str:
     """Each target beside what this run measured."""
     fd = dyn["forward dynamics"]
     per_state = dyn["forward dynamics, batch"]["ours_us_per_state"]
@@ -51,6 +52,15 @@ def targets(dyn: dict, env: dict, base: list[dict], iks: dict) -> str:
         ("UR5 IK solved (reachable poses)", ">= 99 %", 100 * iks["ikin_solved"], "{:.1f} %"),
         ("model-based baselines, worst env", ">= 99 %", 100 * worst, "{:.0f} %"),
     ]
+    panda, ur5 = scale.get("panda (URDF)"), scale.get("ur5")
+    if panda and ur5:
+        rows += [
+            ("Panda from URDF to a ready env, cold", "<= 15 s", panda["env_ready"], "{:.1f} s"),
+            ("UR5 to a ready env, cold", "<= 10 s", ur5["env_ready"], "{:.1f} s"),
+            ("Panda full model (Christoffel included), cold", "<= 60 s", panda["full"], "{:.1f} s"),
+            ("Panda forward dynamics vs `aba`", "<= 1.0x", panda["fd_us"] / panda["aba_us"], "{:.2f}x"),
+            ("Panda batch of 1024 vs `aba`, per state", "<= 0.3x", panda["batch_us"] / panda["aba_us"], "{:.2f}x"),
+        ]
     lines = ["| target | bound | this run | met |", "|---|---|---|---|"]
     for name, bound, value, fmt in rows:
         op, limit = bound.split()[0], float(re.sub(r"[^\d.]", "", bound.split()[1]))
@@ -82,6 +92,7 @@ def main():
     env_text, env = envs_speed.run()
     base = baselines.results(envs.ENV_IDS, args.episodes)
     ik_text, iks = ik.run(args.ik_targets)
+    scale_text, scale = scaling.run()
     blocks = {
         "dynamics": dyn_text,
         "build": build_text,
@@ -89,7 +100,8 @@ def main():
         "baselines": "Final error: the tip's distance to the target (m) or the largest joint tracking error (rad) "
         "at the last step.\n\n" + baselines.table(base),
         "ik": ik_text,
-        "targets": targets(dyn, env, base, iks),
+        "scaling": scale_text,
+        "targets": targets(dyn, env, base, iks, scale),
     }
     blocks = {k: block(k, v) for k, v in blocks.items()}
     parts = [
@@ -106,6 +118,8 @@ def main():
         blocks["baselines"],
         "## Inverse kinematics",
         blocks["ik"],
+        "## Scaling with the arm (`python benchmarks/scaling.py`)",
+        blocks["scaling"],
         "## Targets",
         blocks["targets"],
     ]

@@ -17,6 +17,7 @@ from .sim import SimSpec
 from .track import TorqueTrackEnv, TorqueTrackVectorEnv
 
 __all__ = [
+    "ALL_IDS",
     "ENV_IDS",
     "TABLE",
     "TABLE_DAMPING",
@@ -56,11 +57,24 @@ _SPECS = {
     "mr/GoalReachUR5-v0": ("reach:GoalReachEnv", "reach:GoalReachVectorEnv", {"robot": "ur5"}),
     "mr/TorqueTrack2R-v0": ("track:TorqueTrackEnv", "track:TorqueTrackVectorEnv", {"robot": "planar_2r"}),
     "mr/TorqueTrackUR5-v0": ("track:TorqueTrackEnv", "track:TorqueTrackVectorEnv", {"robot": "ur5"}),
+    # the Franka Panda from its URDF (7 joints with position limits: the envs stop them there)
+    "mr/ReachPanda-v0": ("reach:ReachEnv", "reach:ReachVectorEnv", {"robot": "panda"}),
+    "mr/GoalReachPanda-v0": ("reach:GoalReachEnv", "reach:GoalReachVectorEnv", {"robot": "panda"}),
+    "mr/TorqueTrackPanda-v0": ("track:TorqueTrackEnv", "track:TorqueTrackVectorEnv", {"robot": "panda"}),
 }
+#: the families for any arm: ``gym.make("mr/Reach-v0", robot=<a Robot, a shipped name or a URDF path>)``
+_ANY_ARM = {
+    "mr/Reach-v0": ("reach:ReachEnv", "reach:ReachVectorEnv", {"robot": "ur5"}),
+    "mr/GoalReach-v0": ("reach:GoalReachEnv", "reach:GoalReachVectorEnv", {"robot": "ur5"}),
+    "mr/TorqueTrack-v0": ("track:TorqueTrackEnv", "track:TorqueTrackVectorEnv", {"robot": "ur5"}),
+}
+#: the registered ids with a fixed arm (every test runs on each)
 ENV_IDS = tuple(_SPECS)
+#: every registered id: those and the any-arm families
+ALL_IDS = ENV_IDS + tuple(_ANY_ARM)
 MAX_EPISODE_STEPS = 200
 
-for _id, (_single, _vector, _kwargs) in _SPECS.items():
+for _id, (_single, _vector, _kwargs) in {**_SPECS, **_ANY_ARM}.items():
     if _id not in gym.registry:
         gym.register(
             id=_id,

@@ -3,7 +3,7 @@
 - :class:`ResolvedRateReacher`: resolved-rate control (Modern Robotics ch 11):
   the tip's desired velocity ``v = K_p (target - tip)`` mapped to joint speeds by
   the damped pseudo-inverse of the tip Jacobian, then (torque control) tracked
-  by computed torque ``tau = M(q) K_v (qd_des - qd) + h(q, qd) + b qd``.
+  by computed torque ``tau = M(q) K_v (qd_des - qd) + h(q, qd) + b qd`` (the compiled inverse dynamics).
 - :class:`ComputedTorqueTracker`: ``tau = M(q)(qdd_d + K_p e + K_i int e + K_d e_dot) + h(q, qd) + b qd``
   (ch 11, eq 11.35), ``h = c + g`` from the compiled model.
 - :class:`RandomPolicy`: uniform actions, the floor any learner must beat.
@@ -19,6 +19,8 @@ import json
 
 import gymnasium as gym
 import numpy as np
+
+from mr_gym.symbolic import vec_to_so3
 
 __all__ = ["ComputedTorqueTracker", "RandomPolicy", "ResolvedRateReacher", "baseline_for", "evaluate", "main"]
 
@@ -41,8 +43,10 @@ class ResolvedRateReacher:
         t = self.task
         q, qd = t.q[0], t.qd[0]
         T = t.model.fk(q)
-        Jb = t.model.jacobian_body(q)
-        Jp = (T[:3, :3] @ Jb[3:])[t.dims]  # tip velocity in the space frame: R_sb v_b
+        Js = t.model.jacobian_space(q)
+        p = T[:3, 3]
+        # the tip's velocity from the space twist (omega_s, v_s) = J_s qd: p_dot = v_s + omega_s x p (ch 5)
+        Jp = (Js[3:] - vec_to_so3(p) @ Js[:3])[t.dims]  # v_s - [p] omega_s
         err = t.target[0] - T[t.dims, 3]
         v = self.kp * err
         qd_des = Jp.T @ np.linalg.solve(Jp @ Jp.T + self.lam * np.eye(len(t.dims)), v)
@@ -52,7 +56,7 @@ class ResolvedRateReacher:
         if t.control == "velocity":
             return np.clip(qd_des / t.qd_limits, -1, 1).astype(np.float32)
         qdd = self.kv * (qd_des - qd)
-        tau = t.model.mass_matrix(q) @ qdd + t.model.bias_forces(q, qd) + t.sim.damping * qd
+        tau = t.model.inverse_dynamics(q, qd, qdd) + t.sim.damping * qd  # M qdd + c + g, and the damping
         return _to_action(t, tau)
 
 
@@ -76,7 +80,7 @@ class ComputedTorqueTracker:
         ed = qd_ref - qd
         self.integral += e * t.dt
         qdd = qdd_ref + self.kp * e + self.ki * self.integral + self.kd * ed
-        tau = t.model.mass_matrix(q) @ qdd + t.model.bias_forces(q, qd) + t.sim.damping * qd
+        tau = t.model.inverse_dynamics(q, qd, qdd) + t.sim.damping * qd  # M qdd + c + g, and the damping
         return _to_action(t, tau)
 
 

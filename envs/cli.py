@@ -17,7 +17,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import ENV_IDS
+from . import ALL_IDS
 from .training import ALGORITHMS, RunConfig, RunError, RunInterrupted, TrainOptions, parse_pairs
 
 __all__ = ["main", "parser"]
@@ -27,7 +27,7 @@ def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="mr-gym", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     t = sub.add_parser("train", help="train an agent; writes a run folder")
-    t.add_argument("--env", help=f"one of {', '.join(ENV_IDS)}")
+    t.add_argument("--env", help=f"one of {', '.join(ALL_IDS)}")
     t.add_argument("--algo", help=f"one of {', '.join(ALGORITHMS)}")
     t.add_argument("--timesteps", type=int, default=50_000)
     t.add_argument("--seed", type=int, default=0)

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import os
 from typing import Any
 
 import gymnasium as gym
@@ -45,13 +46,18 @@ __all__ = ["UNSTABLE", "ArmEnv", "ArmTask", "ArmVectorEnv", "resolve_robot"]
 
 
 def resolve_robot(robot, robot_kwargs=None) -> Robot:
-    """A :class:`~mr_gym.symbolic.robots.Robot` from itself or a shipped name (``"planar_2r"``, ``"planar_3r"``,
-    ``"ur5"``), built with ``robot_kwargs`` (e.g. ``{"gravity": (0, 0, -9.81)}`` for a table-top planar arm)."""
+    """A :class:`~mr_gym.symbolic.robots.Robot` from itself, a shipped name (``"planar_2r"``, ``"planar_3r"``,
+    ``"ur5"``, ``"panda"``, ``"ur10"``) or a URDF file (a path ending ``.urdf``), built with ``robot_kwargs``
+    (e.g. ``{"gravity": (0, 0, -9.81)}`` for a table-top planar arm; ``{"tip_link": "tool0"}`` for a URDF)."""
     if isinstance(robot, Robot):
         return robot
     if isinstance(robot, str) and robot in robots.ROBOTS:
         return robots.ROBOTS[robot](**(robot_kwargs or {}))
-    raise ValueError(f"robot must be a Robot or one of {sorted(robots.ROBOTS)}; got {robot!r}")
+    if isinstance(robot, (str, os.PathLike)) and str(robot).endswith(".urdf"):
+        if not os.path.isfile(robot):
+            raise ValueError(f"robot: no URDF file {str(robot)!r}")
+        return robots.from_urdf(robot, **(robot_kwargs or {}))
+    raise ValueError(f"robot must be a Robot, a URDF file or one of {sorted(robots.ROBOTS)}; got {robot!r}")
 
 
 class ArmTask:

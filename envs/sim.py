@@ -42,13 +42,15 @@ class SimSpec:
     damping: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self):
-        object.__setattr__(self, "dt", check_number("dt", self.dt, positive=True))
+        object.__setattr__(self, "dt", check_number("dt", self.dt, positive=True, most=1.0))  # a control step
         object.__setattr__(self, "substeps", check_count("substeps", self.substeps))
+        if self.substeps > 10_000:
+            raise ValueError(f"substeps must be at most 10000; got {self.substeps}")
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}; got {self.integrator!r}")
         b = np.array(self.damping, dtype=float).reshape(-1)
-        if not np.all(np.isfinite(b)) or np.any(b < 0):
-            raise ValueError(f"damping must be finite and non-negative; got {self.damping!r}")
+        if not np.all(np.isfinite(b)) or np.any(b < 0) or np.any(b > 1e12):
+            raise ValueError(f"damping must be finite and non-negative (at most 1e12); got {self.damping!r}")
         b.setflags(write=False)
         object.__setattr__(self, "damping", b)
 

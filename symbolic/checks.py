@@ -7,19 +7,25 @@ import math
 
 import numpy as np
 
-__all__ = ["check_count", "check_flag", "check_number"]
+__all__ = ["LARGEST", "check_count", "check_flag", "check_number"]
 
 
-def check_number(name: str, value, *, positive: bool = False, allow_none: bool = False) -> float | None:
-    """``value`` as a float if it is a finite number ``>= 0`` (``> 0`` with ``positive``)."""
+#: the largest weight, cost or time an argument may take: the rewards and clocks built from them stay finite
+LARGEST = 1e12
+
+
+def check_number(name: str, value, *, positive: bool = False, allow_none: bool = False, most: float = LARGEST):
+    """``value`` as a float if it is a finite number ``>= 0`` (``> 0`` with ``positive``) and at most ``most``."""
     if value is None and allow_none:
         return None
     ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
     if ok:
         value = float(value)
-        ok = math.isfinite(value) and (value > 0 if positive else value >= 0)
+        ok = math.isfinite(value) and (value > 0 if positive else value >= 0) and value <= most
     if not ok:
-        raise ValueError(f"{name} must be {'positive' if positive else 'non-negative'} and finite; got {value!r}")
+        raise ValueError(
+            f"{name} must be {'positive' if positive else 'non-negative'} and finite, at most {most:g}; got {value!r}"
+        )
     return value
 
 

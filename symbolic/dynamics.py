@@ -236,15 +236,27 @@ class Derivation:
 
     @cached_property
     def _link_jacobians(self):
-        """Body Jacobian of each link frame: ``J_i = Ad_{T_{0i}^{-1}} [J_s1 ... J_si 0 ... 0]``."""
+        """Body Jacobian of each link frame, built outwards in the links' own frames (ch 5.1.3, 8.3):
+        ``J_i = [Ad_{T_{i,i-1}} J_{i-1} | A_i | 0]`` with ``A_i = Ad_{M_{0i}^{-1}} S_i`` and
+        ``T_{i,i-1} = e^{-[A_i] q_i} M_{i-1,i}^{-1}``.
+
+        Column ``k`` of ``J_i`` then depends only on ``q_{k+1} .. q_i``, the joints between them, so
+        ``M = sum_i J_i^T G_i J_i`` (eq 8.55) comes out in short entries (``M_nn`` is a constant), where
+        ``Ad_{T_{0i}^{-1}} J_s`` carries every joint angle into every entry, to cancel only after
+        trigonometric simplification. The same matrices, by construction and as the tests check."""
         self._step("link Jacobians J_i(q)")
+        r = self.robot
+        S = SYMENGINE.mat(r.Slist, (6, self.n), "Slist")
         out = []
-        for i, T0i in enumerate(self._link_frames):
-            cols = self._Js[:, : i + 1]
-            Ji = transform_twist(trans_inv(T0i), cols)
-            if i + 1 < self.n:
-                Ji = Ji.row_join(se.zeros(6, self.n - i - 1))
-            out.append(Ji)
+        J = None
+        for i, M0i in enumerate(r.link_frames_home):
+            A = adjoint(trans_inv(SYMENGINE.mat(M0i, (4, 4), "M0i"))) * S[:, i]
+            Mprev = SYMENGINE.mat(r.Mlist[i], (4, 4), "Mlist")
+            T_back = matrix_exp6(vec_to_se3(A * -self._q[i])) * trans_inv(Mprev)  # T_{i,i-1}
+            cols = A if J is None else transform_twist(T_back, J).row_join(A)
+            J = cols
+            full = cols if i + 1 == self.n else cols.row_join(se.zeros(6, self.n - i - 1))
+            out.append(full)
         return out
 
     # ----- dynamics (SymEngine)

@@ -13,12 +13,25 @@ import math
 import re
 from dataclasses import dataclass, field
 from functools import reduce
+from pathlib import Path
 
 import numpy as np
 
 from .rigid_motions import distance_to_so3
 
-__all__ = ["ROBOTS", "Robot", "planar_2r", "planar_3r", "spatial_inertia", "ur5"]
+__all__ = [
+    "ROBOTS",
+    "Robot",
+    "from_pinocchio",
+    "from_urdf",
+    "panda",
+    "planar_2r",
+    "planar_3r",
+    "spatial_inertia",
+    "to_urdf",
+    "ur5",
+    "ur10",
+]
 
 
 _NAME = re.compile(r"[A-Za-z0-9_.\-]+")
@@ -121,6 +134,8 @@ class Robot:
                     f"Glist[{i}] couples rotation and translation: link frames must sit at the centre of mass"
                 )
             m = G[3, 3]
+            if not np.any(G):  # a massless body (a URDF's dummy link between two joints): allowed
+                continue
             if m <= 0 or np.abs(G[3:, 3:] - m * np.eye(3)).max() > 1e-12:
                 raise ValueError(f"Glist[{i}] must have a positive mass m I in its lower-right block")
             moments = np.linalg.eigvalsh(G[:3, :3])  # principal moments, ascending
@@ -308,5 +323,31 @@ def ur5() -> Robot:
     )
 
 
+DESCRIPTIONS = Path(__file__).resolve().parent / "descriptions"
+
+
+def panda(**kwargs) -> Robot:
+    """The Franka Emika Panda (7 joints) from its URDF (``descriptions/panda.urdf``, Apache-2.0): the chain
+    ``panda_link0`` -> ``panda_hand``, the hand and fingers locked and merged into link 7.
+
+    The URDF's limits; joint damping 1 N m s/rad (joints 1-4) and 0.1 (5-7), geared joints like the
+    UR5's (the file's 0.003 is a simulator setting); ``home``: Franka's "ready" pose. ``kwargs`` go to
+    :func:`from_urdf` (``gravity``, ``damping``, ``home``, ...).
+    """
+    kwargs.setdefault("damping", [1.0, 1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
+    kwargs.setdefault("home", [0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4])
+    return from_urdf(DESCRIPTIONS / "panda.urdf", base_link="panda_link0", tip_link="panda_hand", **kwargs)
+
+
+def ur10(**kwargs) -> Robot:
+    """The Universal Robots UR10 (6 joints) from its URDF (``descriptions/ur10.urdf``, BSD): ``base_link`` ->
+    ``tool0``, the URDF's limits, damping as the UR5's, ``home`` elbow up like the UR5's."""
+    kwargs.setdefault("damping", [1.0, 1.0, 1.0, 0.1, 0.1, 0.1])
+    kwargs.setdefault("home", [0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0])
+    return from_urdf(DESCRIPTIONS / "ur10.urdf", base_link="base_link", tip_link="tool0", **kwargs)
+
+
 #: The shipped robots by name.
-ROBOTS = {"planar_2r": planar_2r, "planar_3r": planar_3r, "ur5": ur5}
+ROBOTS = {"planar_2r": planar_2r, "planar_3r": planar_3r, "ur5": ur5, "panda": panda, "ur10": ur10}
+
+from .urdf import from_pinocchio, from_urdf, to_urdf  # noqa: E402 - urdf builds on Robot, defined above

@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import os
 import pickle
+import re
 import subprocess
 import sys
 
@@ -42,10 +43,11 @@ def test_cold_then_warm_give_identical_numbers(tmp_path):
     cold, err_cold = _child(tmp_path)
     assert "deriving planar_3r" in err_cold
     warm, err_warm = _child(tmp_path)
-    assert "deriving" not in err_warm and "compiled in" not in err_warm  # nothing rebuilt
+    assert "deriving" not in err_warm and "numba compiled" not in err_warm  # nothing rebuilt
     assert cold == warm
-    src = list(tmp_path.glob("mr_model_planar_3r_*.py"))
-    assert len(src) == 1 and src[0].read_text().startswith("# sha256: ")
+    src = sorted(tmp_path.glob("mr_model_planar_3r_*.py"))  # the core module and (asked for) the Christoffel one
+    assert [p.name.endswith("_christoffel.py") for p in src] == [False, True]
+    assert all(p.read_text().startswith("# sha256: ") for p in src)
 
 
 def test_concurrent_compiles_derive_once_and_all_succeed(tmp_path):
@@ -53,8 +55,9 @@ def test_concurrent_compiles_derive_once_and_all_succeed(tmp_path):
     results = [(*p.communicate(timeout=600), p.returncode) for p in procs]
     assert all(rc == 0 for _, _, rc in results), [e for _, e, _ in results]
     assert len({out for out, _, _ in results}) == 1
-    assert sum("deriving planar_3r" in err for _, err, _ in results) == 1  # the others waited for it
-    assert len(list(tmp_path.glob("mr_model_*.py"))) == 1
+    for part in ("core", "christoffel"):  # each part derived once: the others waited for it
+        assert sum(len(re.findall(rf"deriving planar_3r\S* \({part}\)", err)) for _, err, _ in results) == 1
+    assert len(list(tmp_path.glob("mr_model_*.py"))) == 2
     assert not list(tmp_path.glob("*.tmp"))
 
 
@@ -163,9 +166,13 @@ def test_generated_modules_are_the_template_around_the_robots_kernels():
     template = TEMPLATE_PATH.read_text()
     assert "N = 2\n" in src and "Stand-in" not in src  # the stand-in bias_1 is replaced by the robot's
     assert template.split("# -- end of stand-ins --\n")[1] in src  # forward dynamics and integrators, verbatim
-    for name in ("fk_1", "mass_matrix_b", "christoffel_1", "inverse_dynamics_b", "bias_1"):
+    for name in ("fk_1", "mass_matrix_b", "inverse_dynamics_b", "bias_1"):
         assert f"def {name}(" in src
+    assert "christoffel" not in src  # the largest kernel is a module of its own, made when first asked for
+    extra = generate_source(robots.planar_2r(point_mass=True), part="christoffel")
+    assert "def christoffel_1(" in extra and "def christoffel_b(" in extra and "def step_work" not in extra
     compile(src, "generated", "exec")
+    compile(extra, "generated", "exec")
 
 
 def test_kernels_are_a_documented_attribute(ur5_model):

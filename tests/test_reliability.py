@@ -170,6 +170,8 @@ def test_starts_and_sampled_goals_respect_the_limits():
         ({"ctrl_cost": np.nan}, "ctrl_cost must be non-negative and finite"),
         ({"distance_weight": np.nan}, "distance_weight must be"),
         ({"dt": np.inf}, "dt must be positive and finite"),
+        ({"dt": 10.0}, "at most 1"),  # a clock that would overflow, a step no controller takes
+        ({"ctrl_cost": 1.7e308}, "at most 1e"),  # found by the property test below: the reward overflowed
         ({"success_threshold": -0.1}, "success_threshold must be positive"),
         ({"damping": -1.0}, "damping must be finite and non-negative"),
         ({"damping": (1.0, 2.0, 3.0)}, "damping must be one number or 2"),
@@ -184,7 +186,7 @@ def test_env_arguments_are_checked(kwargs, match):
 @settings(max_examples=40, deadline=None)
 @given(
     env_id=st.sampled_from(IDS),
-    action=st.lists(st.floats(allow_nan=True, allow_infinity=True, width=32), min_size=6, max_size=6),
+    action=st.lists(st.floats(allow_nan=True, allow_infinity=True, width=32), min_size=7, max_size=7),
     steps=st.integers(1, 5),
 )
 def test_any_action_is_a_clear_error_or_a_finite_observation_in_the_space(env_id, action, steps):

@@ -136,8 +136,8 @@ class RunConfig:
 
         from .algorithms import ALGORITHMS
 
-        if self.env not in envs.ENV_IDS:
-            raise RunError(f"unknown env {self.env!r}; choose one of {', '.join(envs.ENV_IDS)}")
+        if self.env not in envs.ALL_IDS:
+            raise RunError(f"unknown env {self.env!r}; choose one of {', '.join(envs.ALL_IDS)}")
         if self.algo not in ALGORITHMS:
             raise RunError(f"unknown algorithm {self.algo!r}; choose one of {', '.join(ALGORITHMS)}")
         count("--timesteps", self.timesteps)

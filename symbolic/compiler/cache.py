@@ -9,9 +9,9 @@ then ``os.replace``) with a first line holding the SHA-256 of the rest, under
 an exclusive file lock: processes compiling the same robot at once derive it
 once, the others wait and load. A file whose checksum does not match (a crash
 mid-write, a full disk) is rebuilt. numba keeps its own machine-code cache of
-each kernel in ``__pycache__`` beside the module; a manifest of their checksums,
-written once every kernel is compiled, lets a damaged one be found and rebuilt
-before numba reads it. A valid warm cache is loaded without taking the lock or
+each kernel in ``__pycache__`` beside the module, written the first time the
+kernel is used; a manifest of their checksums, extended after each such compile,
+lets a damaged file be found and removed before numba reads it. A valid warm cache is loaded without taking the lock or
 writing anything, so a read-only cache (shared by a lab, baked into an image)
 works; one that cannot be used at all gives one warning and a private cache.
 """
@@ -33,15 +33,15 @@ __all__ = [
     "cache_dir",
     "checked_source",
     "clear_numba_cache",
+    "damaged_numba_files",
     "generator_hash",
     "import_generated",
     "locked",
     "module_path",
-    "numba_cache_intact",
     "private_cache_dir",
+    "record_numba_cache",
     "writable_dir",
     "write_atomic",
-    "write_numba_manifest",
 ]
 
 _SYMBOLIC = Path(__file__).resolve().parents[1]
@@ -79,9 +79,10 @@ def cache_dir() -> Path:
     return Path(base) / "mr-gym"
 
 
-def module_path(robot, directory: Path | None = None) -> Path:
-    """The path of the generated module of ``robot`` in ``directory`` (default :func:`cache_dir`)."""
-    return Path(directory or cache_dir()) / f"mr_model_{robot.name}_{robot.key()}_{generator_hash()}.py"
+def module_path(robot, directory: Path | None = None, part: str = "core") -> Path:
+    """The path of one part of the generated model of ``robot`` in ``directory`` (default :func:`cache_dir`)."""
+    suffix = "" if part == "core" else f"_{part}"
+    return Path(directory or cache_dir()) / f"mr_model_{robot.name}_{robot.key()}_{generator_hash()}{suffix}.py"
 
 
 @contextlib.contextmanager
@@ -140,29 +141,47 @@ def clear_numba_cache(path: Path) -> None:
             f.unlink()
 
 
-def write_numba_manifest(path: Path) -> None:
-    """Record the SHA-256 of each of numba's cache files of the module, once every kernel is compiled."""
-    sums = {f.name: hashlib.sha256(f.read_bytes()).hexdigest() for f in _numba_files(path)}
-    write_atomic(_manifest(path), json.dumps(sums, indent=0), checksum=False)
+def _sums(path: Path) -> dict:
+    try:
+        return json.loads(_manifest(path).read_text())
+    except (OSError, ValueError):
+        return {}
 
 
-def numba_cache_intact(path: Path) -> bool:
-    """Whether numba's cache files of the module are exactly those its manifest recorded, byte for byte.
+def record_numba_cache(path: Path) -> None:
+    """Add numba's new cache files of the module (kernels compiled in this process) to its manifest of
+    SHA-256 sums, under the module's lock. A read-only cache records nothing (numba wrote elsewhere)."""
+    try:
+        with locked(path.with_name(path.name + ".lock")):
+            sums = _sums(path)
+            for f in _numba_files(path):
+                if f.name not in sums:
+                    sums[f.name] = hashlib.sha256(f.read_bytes()).hexdigest()
+            write_atomic(_manifest(path), json.dumps(sums, indent=0), checksum=False)
+    except OSError:
+        pass
+
+
+def damaged_numba_files(path: Path) -> list[Path]:
+    """numba's cache files of the module that its manifest does not vouch for: changed since they were
+    recorded, or never recorded (a crash between numba's write and the record, or damage).
 
     numba reads its cache without checking it, and a damaged file can abort the whole process
-    (``LLVM ERROR``), so a module is only imported over a cache that passes this. With
-    ``NUMBA_CACHE_DIR`` set numba keeps its cache elsewhere, and this check is not made.
+    (``LLVM ERROR``), so these are removed before the module is imported (numba then compiles
+    those kernels afresh). With ``NUMBA_CACHE_DIR`` set numba keeps its cache elsewhere, and no
+    file is checked.
     """
     if os.environ.get("NUMBA_CACHE_DIR"):
-        return True
-    try:
-        sums = json.loads(_manifest(path).read_text())
-        files = {f.name: f for f in _numba_files(path)}
-        return set(files) == set(sums) and all(
-            hashlib.sha256(files[name].read_bytes()).hexdigest() == digest for name, digest in sums.items()
-        )
-    except (OSError, ValueError):
-        return False
+        return []
+    sums = _sums(path)
+    bad = []
+    for f in _numba_files(path):
+        try:
+            if sums.get(f.name) != hashlib.sha256(f.read_bytes()).hexdigest():
+                bad.append(f)
+        except OSError:
+            bad.append(f)
+    return bad
 
 
 def writable_dir(directory: Path) -> str | None:

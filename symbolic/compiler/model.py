@@ -29,14 +29,14 @@ from ..robots import Robot
 from .cache import (
     checked_source,
     clear_numba_cache,
+    damaged_numba_files,
     import_generated,
     locked,
     module_path,
-    numba_cache_intact,
     private_cache_dir,
+    record_numba_cache,
     writable_dir,
     write_atomic,
-    write_numba_manifest,
 )
 from .generate import generate_source
 
@@ -51,54 +51,53 @@ def _say(progress, msg):
         print(f"[mr-gym compile] {msg}", file=sys.stderr, flush=True)
 
 
-def _compile_kernel(module, name, path):
+def _compile_kernel(module, name, path, progress=False):
     """Compile (or load from numba's cache) one kernel for its declared signature, then freeze it, so that
-    a call with other types raises ``TypeError`` instead of compiling a new specialisation."""
+    a call with other types raises ``TypeError`` instead of compiling a new specialisation. A kernel that
+    was compiled (not loaded) has its new cache files recorded in the module's manifest."""
     disp = getattr(module, name)
     if disp.signatures:  # compiled already (in this process)
         return disp
+    t0 = time.perf_counter()
     try:
         disp.compile(module.SIGNATURES[name])
-    except Exception:  # a damaged numba cache entry: drop numba's cache of this module and compile afresh
+    except Exception:  # a cache entry numba cannot use: drop numba's cache of this module and compile afresh
         clear_numba_cache(path)
         disp.compile(module.SIGNATURES[name])
     disp.disable_compile()
+    if sum(disp.stats.cache_misses.values()):
+        record_numba_cache(path)
+        if time.perf_counter() - t0 > 1:
+            _say(progress, f"numba compiled {name} in {time.perf_counter() - t0:.1f} s (once; cached)")
     return disp
 
 
-def _build(robot: Robot, path: Path, progress):
-    """Under the lock: (re)generate the module if its checksum fails, (re)compile numba's cache if it is not
-    intact, then import it."""
+def _build(robot: Robot, path: Path, progress, part):
+    """Under the lock: (re)generate the module if its checksum fails, drop numba cache files its manifest
+    does not vouch for, then import it. Kernels compile on first use (:class:`KernelSet`)."""
     with locked(path.with_name(path.name + ".lock")):
-        fresh = checked_source(path) is None
-        if fresh:
+        if checked_source(path) is None:
             t0 = time.perf_counter()
-            _say(progress, f"deriving {robot.name} symbolically (once; cached in {path.parent})")
-            body = generate_source(robot, progress=(lambda k: _say(progress, f"  generated {k}")) if progress else None)
-            write_atomic(path, body)
-            _say(progress, f"derived in {time.perf_counter() - t0:.1f} s; compiling with numba")
-        if not fresh and numba_cache_intact(path):
-            return import_generated(path), path  # another process built it while this one waited
-        clear_numba_cache(path)
-        module = import_generated(path)
-        t0 = time.perf_counter()
-        names = list(module.SIGNATURES)
-        for i, name in enumerate(names):
-            _compile_kernel(module, name, path)
-            if time.perf_counter() - t0 > 2 and progress and i % 6 == 0:
-                _say(progress, f"  numba {i + 1}/{len(names)}: {name}")
-        write_numba_manifest(path)
-        if time.perf_counter() - t0 > 2:
-            _say(progress, f"compiled in {time.perf_counter() - t0:.1f} s")
-    return module, path
+            _say(progress, f"deriving {robot.name} ({part}) symbolically (once; cached in {path.parent})")
+            say = (lambda k: _say(progress, f"  generated {k}")) if progress else None
+            write_atomic(path, generate_source(robot, progress=say, part=part))
+            clear_numba_cache(path)
+            _say(progress, f"derived in {time.perf_counter() - t0:.1f} s; kernels compile with numba on first use")
+        for f in damaged_numba_files(path):
+            f.unlink()
+    return import_generated(path), path
 
 
 _WARNED: set = set()
 
 
-def _load_or_build(robot: Robot, path: Path, progress):
+def _usable(path: Path) -> bool:
+    return checked_source(path) is not None and not damaged_numba_files(path)
+
+
+def _load_or_build(robot: Robot, path: Path, progress, part="core"):
     """The generated module of ``robot`` and where it is (a private cache if ``path``'s cannot be used)."""
-    if checked_source(path) is not None and numba_cache_intact(path):
+    if _usable(path):
         return import_generated(path), path  # warm: no lock, nothing written (a read-only cache works)
     problem = writable_dir(path.parent)
     if problem is not None:  # a file, a read-only folder without this robot, another user's folder
@@ -111,30 +110,36 @@ def _load_or_build(robot: Robot, path: Path, progress):
                 stacklevel=3,
             )
         path = fallback / path.name
-        if checked_source(path) is not None and numba_cache_intact(path):
+        if _usable(path):
             return import_generated(path), path
         problem = writable_dir(path.parent)
         if problem is not None:
             raise RuntimeError(f"mr-gym: no usable model cache: {fallback} ({problem}); set MR_GYM_CACHE") from None
-    return _build(robot, path, progress)
+    return _build(robot, path, progress, part)
 
 
 def compile_model(robot, *, cache: str | os.PathLike | None = None, progress: bool = True) -> CompiledModel:
     """The fast numeric model of ``robot`` (a :class:`~mr_gym.symbolic.robots.Robot` or its
-    :class:`~mr_gym.symbolic.Derivation`): derived and compiled once, then loaded from the disk cache.
+    :class:`~mr_gym.symbolic.Derivation`): derived once, then loaded from the disk cache.
 
-    ``cache`` overrides the directory (default :func:`~mr_gym.symbolic.compiler.cache.cache_dir`);
-    ``progress`` reports the steps of a cold build on stderr.
+    Each kernel is compiled by numba the first time it is used (and cached), and the Christoffel
+    symbols, by far the largest, are derived only when first asked for: an environment pays only
+    for what it calls. ``cache`` overrides the directory (default
+    :func:`~mr_gym.symbolic.compiler.cache.cache_dir`); ``progress`` reports the steps of a cold
+    build on stderr.
     """
     if isinstance(robot, Derivation):
         robot = robot.robot
     if not isinstance(robot, Robot):
         raise ValueError(f"robot must be a mr_gym.symbolic.robots.Robot; got {type(robot).__name__}")
-    path = module_path(robot, Path(cache) if cache is not None else None)
+    return CompiledModel(robot, _module(robot, "core", cache, progress), cache, progress)
+
+
+def _module(robot, part, cache, progress):
+    path = module_path(robot, Path(cache) if cache is not None else None, part)
     if path not in _LOADED:
-        _LOADED[path] = _load_or_build(robot, path, progress)
-    module, where = _LOADED[path]
-    return CompiledModel(robot, module, where, cache)
+        _LOADED[path] = _load_or_build(robot, path, progress, part)
+    return _LOADED[path]
 
 
 class KernelSet:
@@ -149,9 +154,10 @@ class KernelSet:
     caller-owned work arrays). Each writes its result into its last argument.
     """
 
-    def __init__(self, module, path: Path):
+    def __init__(self, module, path: Path, progress=False):
         self._module = module
         self._path = path
+        self._progress = progress
         self._ready: dict = {}
 
     def __getitem__(self, name: str):
@@ -160,7 +166,7 @@ class KernelSet:
         except KeyError:
             if name not in self._module.SIGNATURES:
                 raise KeyError(f"no kernel {name!r}; the kernels are {sorted(self._module.SIGNATURES)}") from None
-            fn = self._ready[name] = _compile_kernel(self._module, name, self._path)
+            fn = self._ready[name] = _compile_kernel(self._module, name, self._path, self._progress)
             return fn
 
     def __getattr__(self, name: str):
@@ -203,13 +209,23 @@ class CompiledModel:
     :attr:`source_path` is the generated module.
     """
 
-    def __init__(self, robot: Robot, module, path: Path, cache=None):
+    def __init__(self, robot: Robot, core, cache=None, progress=False):
+        module, path = core
         self.robot = robot
         self.n = robot.n
         self.source_path = path
-        self.kernels = KernelSet(module, path)
+        self.kernels = KernelSet(module, path, progress)
         self._cache = cache
+        self._progress = progress
         self._vec = (robot.n,)
+        self._extra: dict = {}
+
+    def _part(self, part) -> KernelSet:
+        """The kernels of a module generated on first use (the Christoffel symbols)."""
+        if part not in self._extra:
+            module, path = _module(self.robot, part, self._cache, self._progress)
+            self._extra[part] = KernelSet(module, path, self._progress)
+        return self._extra[part]
 
     def __reduce__(self):
         return (_reopen, (self.robot, self._cache))
@@ -217,15 +233,16 @@ class CompiledModel:
     def __repr__(self):
         return f"CompiledModel({self.robot.name!r}, n={self.n})"
 
-    def _run(self, name, tail, *args):
+    def _run(self, name, tail, *args, kernels=None):
         n = self.n
+        kernels = kernels or self.kernels
         try:  # fast path, one state of float64 arrays: numba's signature check does the rest
             for a in args:
                 if a.shape != self._vec:
                     break
             else:
                 out = np.empty(tail)
-                self.kernels[name + "_1"](*args, out)
+                kernels[name + "_1"](*args, out)
                 return out
         except (AttributeError, TypeError):
             pass
@@ -233,10 +250,10 @@ class CompiledModel:
         shape = arrs[0].shape
         if shape == (n,):
             out = np.empty(tail)
-            kern = self.kernels[name + "_1"]
+            kern = kernels[name + "_1"]
         elif len(shape) == 2 and shape[1] == n:
             out = np.empty((shape[0], *tail))
-            kern = self.kernels[name + "_b"]
+            kern = kernels[name + "_b"]
         else:
             raise ValueError(f"{_ARGS[name][0]} must have shape ({n},) or (B, {n}); got {shape}")
         for a, argname in zip(arrs[1:], _ARGS[name][1:], strict=True):
@@ -260,12 +277,12 @@ class CompiledModel:
 
     # ----- dynamics (ch 8)
     def mass_matrix(self, q):
-        """``M(q)`` (ch 8, eq 8.55): ``(n, n)``."""
+        """``M(q)`` (ch 8, eq 8.55), compiled from Newton-Euler's columns (the library's ``MassMatrix``): ``(n, n)``."""
         return self._run("mass_matrix", (self.n, self.n), q)
 
     def christoffel(self, q):
         """Christoffel symbols ``Gamma[i, j, k]`` of ``M`` (ch 8, eq 8.9): ``(n, n, n)``."""
-        return self._run("christoffel", (self.n,) * 3, q)
+        return self._run("christoffel", (self.n,) * 3, q, kernels=self._part("christoffel"))
 
     def coriolis_matrix(self, q, qd):
         """``C(q, qd)_ij = sum_k Gamma_ijk qd_k`` (ch 8, eq 8.10): ``(n, n)``."""

@@ -1,0 +1,225 @@
+"""Robots from URDF: every shipped and test description against pinocchio's own model of the same file
+(an independent parser and algorithm), the round trip through ``to_urdf``, every error path, envs of any arm."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import mr_gym.symbolic as S
+from mr_gym.envs import baselines
+from mr_gym.symbolic import compile_model, robots
+from mr_gym.symbolic.robots import DESCRIPTIONS
+
+# An arm that exercises the converter: a continuous joint, a fixed joint with an offset and a rotation
+# into a massless dummy link, a prismatic joint, rotated joint frames (rpy), an axis along no coordinate
+# axis, non-diagonal inertias with offset centres of mass, and a side branch (a "finger") to lock.
+TEST_URDF = """<?xml version="1.0"?>
+<robot name="test arm">
+  <link name="world"/>
+  <link name="base"><inertial><origin xyz="0 0 0.05"/><mass value="2.0"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <joint name="fix_world" type="fixed"><parent link="world"/><child link="base"/><origin xyz="0.1 0 0.2" rpy="0 0 0.3"/></joint>
+  <link name="l1"><inertial><origin xyz="0.02 0.01 0.15" rpy="0.1 0.2 0.3"/><mass value="1.5"/>
+    <inertia ixx="0.02" ixy="0.001" ixz="-0.002" iyy="0.025" iyz="0.0015" izz="0.012"/></inertial></link>
+  <joint name="j1" type="continuous"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>
+    <limit effort="40" velocity="3"/></joint>
+  <link name="dummy"/>
+  <joint name="fix_dummy" type="fixed"><parent link="l1"/><child link="dummy"/><origin xyz="0 0.05 0.3" rpy="1.5707963267948966 0 0"/></joint>
+  <link name="l2"><inertial><origin xyz="0.2 0 0.01"/><mass value="1.2"/>
+    <inertia ixx="0.004" ixy="0.0005" ixz="0.0" iyy="0.03" iyz="-0.0007" izz="0.031"/></inertial></link>
+  <joint name="j2" type="revolute"><parent link="dummy"/><child link="l2"/><origin xyz="0 0 0" rpy="0 0.4 0"/>
+    <axis xyz="0.6 0 0.8"/><limit lower="-2.0" upper="2.0" effort="30" velocity="2.5"/>
+    <dynamics damping="0.7"/></joint>
+  <link name="l3"><inertial><origin xyz="0.0 0.03 0.1"/><mass value="0.8"/>
+    <inertia ixx="0.006" ixy="0" ixz="0.0004" iyy="0.006" iyz="0" izz="0.002"/></inertial></link>
+  <joint name="j3" type="prismatic"><parent link="l2"/><child link="l3"/><origin xyz="0.4 0 0" rpy="0 -1.5707963267948966 0.2"/>
+    <axis xyz="0 0 1"/><limit lower="-0.1" upper="0.25" effort="100" velocity="0.5"/></joint>
+  <link name="finger"><inertial><origin xyz="0 0 0.02"/><mass value="0.1"/>
+    <inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-5"/></inertial></link>
+  <joint name="finger_joint" type="prismatic"><parent link="l3"/><child link="finger"/><origin xyz="0 0.02 0.15"/>
+    <axis xyz="0 1 0"/><limit lower="0" upper="0.04" effort="10" velocity="0.2"/></joint>
+  <link name="l4"><inertial><origin xyz="0.01 0 0.04"/><mass value="0.4"/>
+    <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.0012" iyz="0" izz="0.0008"/></inertial></link>
+  <joint name="j4" type="revolute"><parent link="l3"/><child link="l4"/><origin xyz="0 0 0.2" rpy="0.3 0 0"/>
+    <axis xyz="1 0 0"/><limit lower="-3" upper="3" effort="10" velocity="4"/></joint>
+  <link name="tool"/>
+  <joint name="tool_fix" type="fixed"><parent link="l4"/><child link="tool"/><origin xyz="0 0 0.1" rpy="0 0 0.5"/></joint>
+</robot>
+"""
+
+
+def _pin_model(path_or_xml, lock=()):
+    """pinocchio's model of the file: built by its own parser, side joints ``lock`` locked at zero."""
+    model = (
+        pin.buildModelFromXML(path_or_xml)
+        if path_or_xml.lstrip().startswith("<")
+        else pin.buildModelFromUrdf(path_or_xml)
+    )
+    if lock:
+        ids = [model.getJointId(name) for name in lock]
+        model = pin.buildReducedModel(model, ids, pin.neutral(model))
+    return model
+
+
+def _pin_q(model, q):
+    """pinocchio's configuration of our joint angles (a continuous joint is (cos, sin))."""
+    out, k = [], 0
+    for joint in model.joints[1:]:
+        if joint.nq == 2:
+            out += [np.cos(q[k]), np.sin(q[k])]
+        else:
+            out.append(q[k])
+        k += 1
+    return np.array(out)
+
+
+CASES = {
+    "panda": (
+        lambda: robots.panda(),
+        str(DESCRIPTIONS / "panda.urdf"),
+        ("panda_finger_joint1", "panda_finger_joint2"),
+        "panda_hand",
+    ),
+    "ur10": (lambda: robots.ur10(), str(DESCRIPTIONS / "ur10.urdf"), (), "tool0"),
+    "test_arm": (lambda: robots.from_urdf(TEST_URDF, tip_link="tool"), TEST_URDF, ("finger_joint",), "tool"),
+}
+
+
+def _rel(a, b):
+    return np.abs(a - b).max() / max(1.0, np.abs(b).max())
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_urdf_robots_match_pinocchio(case):
+    make, source, lock, tip = CASES[case]
+    r = make()
+    m = compile_model(r)
+    pm = _pin_model(source, lock)
+    pd = pm.createData()
+    pm.gravity.linear = r.gravity
+    assert pm.nv == r.n
+    fid = pm.getFrameId(tip)
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        q = rng.uniform(np.maximum(r.q_limits[:, 0], -3), np.minimum(r.q_limits[:, 1], 3))
+        qd, qdd = rng.normal(size=r.n), rng.normal(size=r.n)
+        pq = _pin_q(pm, q)
+        tau = pin.rnea(pm, pd, pq, qd, qdd)
+        assert _rel(m.inverse_dynamics(q, qd, qdd), tau) < 1e-9
+        assert _rel(S.inverse_dynamics(q, qd, qdd, r.gravity, np.zeros(6), r.Mlist, r.Glist, r.Slist), tau) < 1e-9
+        assert _rel(m.mass_matrix(q), pin.crba(pm, pd, pq)) < 1e-9
+        assert _rel(m.gravity_forces(q), pin.computeGeneralizedGravity(pm, pd, pq)) < 1e-9
+        assert _rel(m.bias_forces(q, qd), pin.nonLinearEffects(pm, pd, pq, qd)) < 1e-9
+        assert _rel(m.forward_dynamics(q, qd, tau), pin.aba(pm, pd, pq, qd, tau)) < 1e-8
+        pin.framesForwardKinematics(pm, pd, pq)
+        T = pd.oMf[fid].homogeneous
+        assert _rel(m.fk(q), T) < 1e-9
+        pin.computeJointJacobians(pm, pd, pq)
+        Jw = pin.getFrameJacobian(pm, pd, fid, pin.LOCAL_WORLD_ALIGNED)  # (v at the tip, omega), world axes
+        Js = m.jacobian_space(q)
+        v_tip = Js[3:] - S.vec_to_so3(T[:3, 3]) @ Js[:3]
+        assert _rel(np.vstack([v_tip, Js[:3]]), Jw) < 1e-9
+
+
+def test_the_test_arm_has_what_its_file_says():
+    r = robots.from_urdf(TEST_URDF, tip_link="tool")
+    assert r.n == 4 and r.name == "test_arm"  # the finger locked, the fixed joints merged
+    np.testing.assert_allclose(r.q_limits, [[-np.pi, np.pi], [-2, 2], [-0.1, 0.25], [-3, 3]])
+    np.testing.assert_allclose(r.qd_limits, [3, 2.5, 0.5, 4])
+    np.testing.assert_allclose(r.tau_limits, [40, 30, 100, 10])
+    np.testing.assert_allclose(r.damping, [0, 0.7, 0, 0])
+    assert np.linalg.norm(r.Slist[:3, 2]) == 0  # the prismatic joint
+    assert np.isclose(sum(r.masses), 1.5 + 1.2 + 0.8 + 0.1 + 0.4)  # the base is fixed; the finger rides on l3
+
+
+def test_round_off_in_frames_is_snapped_and_documented():
+    r = robots.panda()  # rpy = +-pi/2 leave 6e-17 entries; they are exactly zero now
+    small = np.abs(np.concatenate([r.Slist.ravel(), r.Mlist.ravel(), r.M.ravel()]))
+    assert not np.any((small > 0) & (small < 1e-10))
+
+
+def test_to_urdf_round_trips_through_pinocchio_and_back():
+    for r in (robots.ur5(), robots.planar_3r(), robots.from_urdf(TEST_URDF, tip_link="tool")):
+        xml = robots.to_urdf(r)
+        pm = pin.buildModelFromXML(xml)
+        pm.gravity.linear = r.gravity
+        pd = pm.createData()
+        back = robots.from_urdf(xml, gravity=r.gravity)
+        rng = np.random.default_rng(0)
+        for _ in range(5):
+            q, qd, qdd = rng.uniform(-1, 1, r.n), rng.normal(size=r.n), rng.normal(size=r.n)
+            ours = S.inverse_dynamics(q, qd, qdd, r.gravity, np.zeros(6), r.Mlist, r.Glist, r.Slist)
+            assert _rel(pin.rnea(pm, pd, _pin_q(pm, q), qd, qdd), ours) < 1e-9
+            again = S.inverse_dynamics(q, qd, qdd, back.gravity, np.zeros(6), back.Mlist, back.Glist, back.Slist)
+            assert _rel(again, ours) < 1e-9
+            assert _rel(S.fkin_space(back.M, back.Slist, q), S.fkin_space(r.M, r.Slist, q)) < 1e-9
+
+
+def test_from_pinocchio_matches_from_urdf():
+    pm = _pin_model(str(DESCRIPTIONS / "panda.urdf"), ("panda_finger_joint1", "panda_finger_joint2"))
+    a = robots.from_pinocchio(pm, "panda_hand")
+    b = robots.from_urdf(DESCRIPTIONS / "panda.urdf", tip_link="panda_hand")
+    q, qd, qdd = np.full(7, 0.3), np.full(7, -0.2), np.full(7, 0.1)
+    ta = S.inverse_dynamics(q, qd, qdd, a.gravity, np.zeros(6), a.Mlist, a.Glist, a.Slist)
+    tb = S.inverse_dynamics(q, qd, qdd, b.gravity, np.zeros(6), b.Mlist, b.Glist, b.Slist)
+    assert _rel(ta, tb) < 1e-9
+    with pytest.raises(ValueError, match="no frame 'nope'"):
+        robots.from_pinocchio(pm, "nope")
+
+
+def _edit(old, new):
+    assert old in TEST_URDF
+    return TEST_URDF.replace(old, new)
+
+
+@pytest.mark.parametrize(
+    ("source", "kwargs", "match"),
+    [
+        (TEST_URDF, {}, "several leaves ['finger', 'tool']; pass tip_link"),
+        (TEST_URDF, {"tip_link": "nowhere"}, "tip_link 'nowhere' is not a link"),
+        (TEST_URDF, {"base_link": "l2", "tip_link": "l1"}, "tip_link 'l1' is not below base_link 'l2'"),
+        (TEST_URDF, {"base_link": "l4", "tip_link": "tool"}, "no revolute, continuous or prismatic joint"),
+        (_edit('name="j2" type="revolute"', 'name="j2" type="floating"'), {"tip_link": "tool"}, "is floating"),
+        (
+            _edit('<axis xyz="1 0 0"/><limit lower="-3"', '<axis xyz="1 0 0"/><mimic joint="j2"/><limit lower="-3"'),
+            {"tip_link": "tool"},
+            "mimics 'j2'",
+        ),
+        (
+            _edit(
+                '<axis xyz="0 0 1"/><limit lower="-0.1" upper="0.25" effort="100" velocity="0.5"/>',
+                '<axis xyz="0 0 1"/>',
+            ),
+            {"tip_link": "tool"},
+            "needs <limit",
+        ),
+        (
+            _edit(
+                'ixx="0.004" ixy="0.0005" ixz="0.0" iyy="0.03" iyz="-0.0007" izz="0.031"',
+                'ixx="0.004" ixy="0" ixz="0" iyy="0.004" iyz="0" izz="0.031"',
+            ),
+            {"tip_link": "tool"},
+            "triangle inequality",
+        ),
+        ("/no/such/file.urdf", {}, "neither"),
+        ("<robot><link name='a'></robot>", {}, "cannot read the URDF"),
+    ],
+)
+def test_from_urdf_errors_are_clear(source, kwargs, match):
+    with pytest.raises(ValueError, match=match.replace("[", r"\[").replace("]", r"\]").replace("(", r"\(")):
+        robots.from_urdf(source, **kwargs)
+
+
+def test_envs_for_any_arm(tmp_path):
+    path = tmp_path / "my_arm.urdf"
+    path.write_text(TEST_URDF)
+    env = __import__("gymnasium").make("mr/Reach-v0", robot=str(path), robot_kwargs={"tip_link": "tool"})
+    obs, _ = env.reset(seed=0)
+    task = env.unwrapped.task
+    assert task.robot.n == 4 and obs.shape == env.observation_space.shape
+    res = baselines.evaluate("mr/Reach-v0", baselines.baseline_for, episodes=5, seed=3, robot="panda")
+    assert res["success_rate"] == 1.0
+    with pytest.raises(ValueError, match="no URDF file"):
+        __import__("gymnasium").make("mr/Reach-v0", robot=str(tmp_path / "missing.urdf"))
