@@ -117,9 +117,11 @@ def run(batch: int = 1024) -> tuple[str, str, dict]:
         ["quantity", "mr-gym", "pinocchio", "Modern Robotics lib", "mr-gym / pinocchio", "lib / mr-gym"], rows
     )
     build = (
-        f"UR5 cold derive + compile (fresh cache, new process, `import` to model ready): {bt['cold']['seconds']:.1f} s; "
+        f"UR5 cold (fresh cache, new process): model derived {bt['cold']['seconds']:.1f} s after `import`, the first "
+        f"forward-dynamics call (which compiles its kernels) returns at {bt['cold']['first_call']:.1f} s; "
         f"warm load from cache (new process, `import` to model ready): {bt['warm']['seconds']:.2f} s, "
-        f"{bt['warm']['first_call']:.2f} s including the first forward-dynamics call."
+        f"{bt['warm']['first_call']:.2f} s including the first forward-dynamics call. "
+        "Kernels compile on first use: the time to a ready environment of each arm is under *Scaling*."
     )
     return text, build, res
 

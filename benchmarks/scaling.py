@@ -77,10 +77,13 @@ def chain(n: int = 10) -> robots.Robot:
 
 def xarm7() -> robots.Robot:
     """The xArm7 from the URDF that the ``example-robot-data`` wheel ships (its ``rpy="1.5708"`` are data)."""
-    import example_robot_data  # noqa: F401 - only to find its files
+    import importlib.metadata
 
-    base = Path(sys.prefix) / "lib" / f"python{sys.version_info[0]}.{sys.version_info[1]}" / "site-packages"
-    path = base / "cmeel.prefix/share/example-robot-data/robots/xarm_description/urdf/xarm7.urdf"
+    try:
+        files = importlib.metadata.files("example-robot-data") or []
+    except importlib.metadata.PackageNotFoundError as e:
+        raise ImportError("the xArm7 row needs the example-robot-data wheel (the bench extra)") from e
+    path = next(f.locate() for f in files if str(f).endswith("xarm_description/urdf/xarm7.urdf"))
     return robots.from_urdf(path, tip_link="link7", home=np.zeros(7))
 
 

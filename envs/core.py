@@ -289,7 +289,20 @@ def _render_modes() -> list[str]:
     return ["rgb_array", "human"] if has_matplotlib else ["rgb_array"]
 
 
-class ArmEnv(gym.Env):
+class _Frames:
+    """Frames of the arms of ``self.task``, drawn by one renderer made on first use (single and vector envs)."""
+
+    _renderer = None
+
+    def _frame(self, i: int):
+        from .render import Renderer
+
+        if self._renderer is None:
+            self._renderer = Renderer(self.task.robot)
+        return self._renderer.draw(self.task.q[i], self.task.render_targets(i))
+
+
+class ArmEnv(_Frames, gym.Env):
     """One arm (a task with ``B = 1``): the base of every registered single environment.
 
     ``render_mode="human"`` is offered only where matplotlib is installed (the ``notebooks`` or ``rl``
@@ -328,11 +341,7 @@ class ArmEnv(gym.Env):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None
-        from .render import Renderer
-
-        if self._renderer is None:
-            self._renderer = Renderer(self.task.robot)
-        frame = self._renderer.draw(self.task.q[0], self.task.render_targets(0))
+        frame = self._frame(0)
         if self.render_mode == "human":
             self._renderer.show(frame, fps=self.metadata["render_fps"])
             return None
@@ -362,7 +371,7 @@ def _autoreset_mode(mode) -> AutoresetMode:
     raise ValueError(f"autoreset_mode must be one of {[m.name for m in AutoresetMode]}; got {mode!r}")
 
 
-class ArmVectorEnv(VectorEnv):
+class ArmVectorEnv(_Frames, VectorEnv):
     """``num_envs`` arms stepped together by the compiled batch kernels.
 
     Speaks all three of Gymnasium's autoreset modes (``autoreset_mode=``, also through
@@ -479,11 +488,7 @@ class ArmVectorEnv(VectorEnv):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' to make_vec")
             return None
-        from .render import Renderer
-
-        if self._renderer is None:
-            self._renderer = Renderer(self.task.robot)
-        return tuple(self._renderer.draw(self.task.q[i], self.task.render_targets(i)) for i in range(self.num_envs))
+        return tuple(self._frame(i) for i in range(self.num_envs))
 
     def close_extras(self, **kwargs):
         self._renderer = None

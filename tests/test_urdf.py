@@ -87,6 +87,20 @@ CASES = {
 }
 
 
+def _xarm7_path():
+    import importlib.metadata
+
+    try:
+        files = importlib.metadata.files("example-robot-data") or []
+    except importlib.metadata.PackageNotFoundError:
+        return None
+    return next((str(f.locate()) for f in files if str(f).endswith("xarm_description/urdf/xarm7.urdf")), None)
+
+
+if _xarm7_path():  # rpy="1.5708" (not pi/2) leaves 3.7e-6 entries: data, kept; the model still matches pinocchio
+    CASES["xarm7"] = (lambda: robots.from_urdf(_xarm7_path(), tip_link="link7"), _xarm7_path(), (), "link7")
+
+
 def _rel(a, b):
     return np.abs(a - b).max() / max(1.0, np.abs(b).max())
 
@@ -112,7 +126,13 @@ def test_urdf_robots_match_pinocchio(case):
         assert _rel(m.mass_matrix(q), pin.crba(pm, pd, pq)) < 1e-9
         assert _rel(m.gravity_forces(q), pin.computeGeneralizedGravity(pm, pd, pq)) < 1e-9
         assert _rel(m.bias_forces(q, qd), pin.nonLinearEffects(pm, pd, pq, qd)) < 1e-9
-        assert _rel(m.forward_dynamics(q, qd, tau), pin.aba(pm, pd, pq, qd, tau)) < 1e-8
+        # forward dynamics through pinocchio's M and h: the residual of M qdd + h = tau (the xArm7's M is so
+        # ill-conditioned that two correct solves differ by 1e-7 relative; the residual is the fair comparison)
+        qdd_ours = m.forward_dynamics(q, qd, tau)
+        Mp = pin.crba(pm, pd, pq)
+        Mp = np.triu(Mp) + np.triu(Mp, 1).T
+        assert _rel(Mp @ qdd_ours + pin.nonLinearEffects(pm, pd, pq, qd), tau) < 1e-9
+        assert _rel(qdd_ours, pin.aba(pm, pd, pq, qd, tau)) < 1e-5
         pin.framesForwardKinematics(pm, pd, pq)
         T = pd.oMf[fid].homogeneous
         assert _rel(m.fk(q), T) < 1e-9
@@ -223,3 +243,15 @@ def test_envs_for_any_arm(tmp_path):
     assert res["success_rate"] == 1.0
     with pytest.raises(ValueError, match="no URDF file"):
         __import__("gymnasium").make("mr/Reach-v0", robot=str(tmp_path / "missing.urdf"))
+
+
+def test_the_cli_takes_a_urdf_robot(tmp_path):
+    from mr_gym.envs import training
+
+    path = tmp_path / "my_arm.urdf"
+    path.write_text(TEST_URDF)
+    kwargs = training.parse_pairs([f"robot={path}", 'robot_kwargs={tip_link="tool"}'], "--env-kwarg")
+    config = training.RunConfig.tuned("mr/Reach-v0", "sac", timesteps=100, env_kwargs=kwargs)
+    assert config.env_kwargs == {"robot": str(path), "robot_kwargs": {"tip_link": "tool"}}
+    venv = training.make_vec_env(config.env, 1, 0, config.env_kwargs)
+    assert venv.observation_space.shape == (3 * 4 + 9,)
