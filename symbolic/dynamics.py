@@ -341,6 +341,13 @@ class Derivation:
         return inverse_dynamics(self._q, self._qd, [0] * self.n, [0, 0, 0], [0] * 6, r.Mlist, r.Glist, r.Slist)
 
     @cached_property
+    def _bias_newton_euler(self):
+        """``h(q, qd) = c(q, qd) + g(q)`` by Newton-Euler with ``qdd = 0`` (computed afresh: substituting
+        ``qdd = 0`` into the full torques gives the same expressions in a form CSE takes minutes over)."""
+        r = self.robot
+        return inverse_dynamics(self._q, self._qd, [0] * self.n, r.gravity, [0] * 6, r.Mlist, r.Glist, r.Slist)
+
+    @cached_property
     def _euler_lagrange(self):
         """``tau = d/dt (dL/dqd) - dL/dq`` with the time derivative by the chain rule (ch 8, eq 8.3).
 
@@ -422,11 +429,11 @@ class SymEngineFace:
 
     ``q``, ``qd``, ``qdd`` (symbol columns), ``T``, ``Js``, ``Jb``, ``M`` (matrices), ``Gamma``
     (nested lists ``[i][j][k]``), ``g``, ``U``, ``K``, ``C``, ``c`` (Lagrangian), ``tau_newton_euler`` and
-    ``c_newton_euler`` (recursive Newton-Euler), ``link_frames``, ``link_jacobians``, ``euler_lagrange``.
+    ``c_newton_euler``, ``bias_newton_euler`` (recursive Newton-Euler), ``link_frames``, ``link_jacobians``, ``euler_lagrange``.
     """
 
     _NAMES = ("q", "qd", "qdd", "T", "Js", "Jb", "M", "Gamma", "g", "U", "K", "C", "c", "tau_newton_euler",
-              "c_newton_euler", "link_frames", "link_jacobians", "euler_lagrange")  # fmt: skip
+              "c_newton_euler", "bias_newton_euler", "link_frames", "link_jacobians", "euler_lagrange")  # fmt: skip
 
     def __init__(self, derivation: Derivation):
         self._d = derivation

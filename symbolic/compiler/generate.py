@@ -95,7 +95,7 @@ def generate_source(robot: Robot, progress=None, part: str = "core") -> str:
     states = {**qn, **qdn}
     emit("inverse_dynamics", ["q", "qd", "qdd"], 1, [(f"out[{i}]", tau[i]) for i in range(n)],
          q_un + qd_un + qdd_un, {**states, **qddn})  # fmt: skip
-    h = tau.subs({v: zero for v in s.qdd})
+    h = s.bias_newton_euler
     c = s.c_newton_euler
     emit("velocity_forces", ["q", "qd"], 1, [(f"out[{i}]", c[i]) for i in range(n)], q_un + qd_un, states)
     emit("bias_forces", ["q", "qd"], 1, [(f"out[{i}]", h[i]) for i in range(n)], q_un + qd_un, states)
