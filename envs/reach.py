@@ -56,7 +56,7 @@ class ReachTask(ArmTask):
         n, k = self.n, len(self.dims)
         self.layout = ObsLayout(
             [("cos_q", n), ("sin_q", n), ("qd", n), ("tip", k), ("target", k), ("error", k)]
-        )  # the order of kernels.REACH_FIELDS
+        )  # the kernel finds its fields (REACH_FIELDS) by name
         self._offsets = kernels.offsets(self.layout, kernels.REACH_FIELDS)
         self.single_observation_space = self._space()
         self._alloc_obs()

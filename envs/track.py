@@ -54,7 +54,7 @@ class TrackTask(ArmTask):
         n = self.n
         self.layout = ObsLayout(
             [("cos_q", n), ("sin_q", n), ("qd", n), ("error", n), ("velocity_error", n), ("phase", 1)]
-        )  # the order of kernels.TRACK_FIELDS
+        )  # the kernel finds its fields (TRACK_FIELDS) by name
         self._offsets = kernels.offsets(self.layout, kernels.TRACK_FIELDS)
         self.single_observation_space = self.layout.box(
             {"cos_q": (-1, 1), "sin_q": (-1, 1), "qd": (-1, 1), "error": (-math.pi, math.pi),

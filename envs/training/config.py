@@ -12,6 +12,8 @@ from pathlib import Path
 
 import gymnasium as gym
 
+from mr_gym.symbolic.checks import check_count
+
 __all__ = [
     "HYPERPARAMS",
     "RunConfig",
@@ -183,7 +185,9 @@ class TrainOptions:
 
 
 def count(flag: str, value, least: int = 1) -> int:
-    """``value`` if it is a whole number ``>= least``; else a :class:`RunError` naming the flag."""
-    if isinstance(value, bool) or not isinstance(value, int) or value < least:
-        raise RunError(f"{flag} must be a whole number >= {least}; got {value!r}")
-    return value
+    """``value`` if it is a whole number ``>= least`` (:func:`~mr_gym.symbolic.checks.check_count`); else a
+    :class:`RunError` naming the flag."""
+    try:
+        return check_count(flag, value, least)
+    except ValueError as e:
+        raise RunError(str(e)) from None

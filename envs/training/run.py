@@ -364,7 +364,7 @@ def load_run(run, checkpoint: int | None = None):
 
 def evaluate_run(run, episodes: int = 100, seed: int = 0, checkpoint: int | None = None) -> list[dict]:
     """A trained run folder's policy (or its checkpoint after ``checkpoint`` steps) beside the model-based
-    baseline and a random policy."""
+    baseline and a random policy (``episodes`` checked by :func:`compare`, before the model is loaded)."""
     count("--episodes", episodes)
     config, model = load_run(run, checkpoint)
     return compare(config.env, model, episodes, seed, config.env_kwargs)
