@@ -11,7 +11,10 @@ TORCH  ?= torch==2.13.0
 # The oldest Gymnasium the project supports (pyproject's floor), run over the env tests in the same venv.
 GYM_OLDEST ?= 1.1.0
 
-.PHONY: demo test test-oldest lint bench notebooks clean
+# Ray RLlib pins Gymnasium 1.2.2: its test runs in a virtual environment of its own.
+VENV_RLLIB ?= .venv-rllib
+
+.PHONY: demo test test-oldest test-rllib lint bench notebooks clean
 
 $(VENV)/.installed-%: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -31,9 +34,16 @@ test-oldest: $(VENV)/.installed-dev
 	PYTHONPATH=.gym-oldest $(PY) -c "import gymnasium; assert gymnasium.__version__ == '$(GYM_OLDEST)', gymnasium.__version__"
 	PYTHONPATH=.gym-oldest $(PY) -m pytest -q -n 2 tests/test_envs.py tests/test_house.py
 
+test-rllib:
+	test -x $(VENV_RLLIB)/bin/python || $(PYTHON) -m venv $(VENV_RLLIB)
+	$(VENV_RLLIB)/bin/python -m pip install -q --upgrade pip
+	$(VENV_RLLIB)/bin/python -m pip install -q "$(TORCH)"
+	$(VENV_RLLIB)/bin/python -m pip install -q -e ".[rllib]" "pytest>=8" "hypothesis>=6.100"
+	MR_GYM_REQUIRE_RLLIB=1 $(VENV_RLLIB)/bin/python -m pytest -q -s tests/test_rllib.py
+
 lint: $(VENV)/.installed-dev
-	$(VENV)/bin/ruff check mr_gym symbolic envs tests benchmarks
-	$(VENV)/bin/ruff format --check mr_gym symbolic envs tests benchmarks
+	$(VENV)/bin/ruff check mr_gym symbolic envs tests benchmarks examples
+	$(VENV)/bin/ruff format --check mr_gym symbolic envs tests benchmarks examples
 
 notebooks: $(VENV)/.installed-dev
 	$(VENV)/bin/jupyter lab notebooks/
@@ -42,4 +52,4 @@ bench: $(VENV)/.installed-dev
 	$(PY) benchmarks/run_all.py
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis .gym-oldest
+	rm -rf $(VENV) $(VENV_RLLIB) .pytest_cache .ruff_cache .hypothesis .gym-oldest

@@ -22,6 +22,7 @@ import dynamics  # noqa: E402
 import envs_speed  # noqa: E402
 import ik  # noqa: E402
 import scaling  # noqa: E402
+import vector_threads  # noqa: E402
 
 from mr_gym import envs  # noqa: E402
 from mr_gym.envs import baselines  # noqa: E402
@@ -33,7 +34,7 @@ def block(name: str, text: str) -> str:
     return f"<!-- results:{name} -->\n{text.strip()}\n<!-- /results -->"
 
 
-def targets(dyn: dict, env: dict, base: list[dict], iks: dict, scale: dict) -> str:
+def targets(dyn: dict, env: dict, base: list[dict], iks: dict, scale: dict, threads: dict) -> str:
     """Each target beside what this run measured."""
     fd = dyn["forward dynamics"]
     per_state = dyn["forward dynamics, batch"]["ours_us_per_state"]
@@ -49,9 +50,15 @@ def targets(dyn: dict, env: dict, base: list[dict], iks: dict, scale: dict) -> s
         ("`mr/ReachUR5-v0` vs Reacher-v5", ">= 2x", env["mr/ReachUR5-v0"], "{:.1f}x"),
         ("`mr/Reach2R-v0`, 1024 envs, vs Reacher-v5", ">= 100x", env["mr/Reach2R-v0 x1024"], "{:.0f}x"),
         ("`mr/ReachUR5-v0`, 1024 envs, vs Reacher-v5", ">= 30x", env["mr/ReachUR5-v0 x1024"], "{:.0f}x"),
-        ("UR5 IK solved (reachable poses)", ">= 99 %", 100 * iks["ikin_solved"], "{:.1f} %"),
+        ("UR5 IK solved within 1e-7 (random targets and guesses)", ">= 99.9 %", 100 * iks["ur5"]["solved"], "{:.1f} %"),
+        ("UR5 IK, median time a solve", "<= 50 µs", iks["ur5"]["median_us"], "{:.0f} µs"),
+        ("Panda IK solved within 1e-7, within its joint limits", ">= 99.9 %", 100 * iks["panda"]["solved"], "{:.1f} %"),
+        ("Panda IK, median time a solve", "<= 50 µs", iks["panda"]["median_us"], "{:.0f} µs"),
         ("model-based baselines, worst env", ">= 99 %", 100 * worst, "{:.0f} %"),
     ]
+    # the env's thread choice against one thread, in every condition and batch (the worst of them)
+    worst_choice = min(r["auto"] / r["one"] for r in threads.values())
+    rows.append(("vector envs, own thread choice vs one thread, worst case", ">= 0.8x", worst_choice, "{:.2f}x"))
     panda, ur5 = scale.get("panda (URDF)"), scale.get("ur5")
     if panda and ur5:
         rows += [
@@ -90,6 +97,7 @@ def main():
     args = ap.parse_args()
     dyn_text, build_text, dyn = dynamics.run()
     env_text, env = envs_speed.run()
+    threads_text, threads = vector_threads.run()
     base = baselines.results(envs.ENV_IDS, args.episodes)
     ik_text, iks = ik.run(args.ik_targets)
     scale_text, scale = scaling.run()
@@ -97,11 +105,12 @@ def main():
         "dynamics": dyn_text,
         "build": build_text,
         "envs": env_text,
+        "threads": threads_text,
         "baselines": "Final error: the tip's distance to the target (m) or the largest joint tracking error (rad) "
         "at the last step.\n\n" + baselines.table(base),
         "ik": ik_text,
         "scaling": scale_text,
-        "targets": targets(dyn, env, base, iks, scale),
+        "targets": targets(dyn, env, base, iks, scale, threads),
     }
     blocks = {k: block(k, v) for k, v in blocks.items()}
     parts = [
@@ -114,6 +123,8 @@ def main():
         blocks["build"],
         "## Environments",
         blocks["envs"],
+        "### Threads, quiet and contended (`python benchmarks/vector_threads.py`)",
+        blocks["threads"],
         "## Model-based baselines (`python -m mr_gym.envs.baselines`)",
         blocks["baselines"],
         "## Inverse kinematics",

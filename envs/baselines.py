@@ -102,13 +102,37 @@ def baseline_for(env):
     return ComputedTorqueTracker(env) if isinstance(env.unwrapped.task, TrackTask) else ResolvedRateReacher(env)
 
 
-def evaluate(env_id: str, policy_factory, episodes: int = 100, seed: int = 0, **env_kwargs) -> dict:
+def evaluate(
+    env_id: str, policy_factory, episodes: int = 100, seed: int = 0, batched: bool = False, **env_kwargs
+) -> dict:
     """Run ``episodes`` seeded episodes (seeds ``seed .. seed + episodes - 1``) of ``policy_factory(env)``.
 
     Returns the success rate (``info["is_success"]`` at the episode's last step),
     the mean and standard deviation of the return, and the mean final error
-    (distance or tracking error).
+    (distance or tracking error). ``batched=True`` runs all the episodes at once in one native vector env
+    (``policy_factory(vector_env)`` maps a batch of observations to a batch of actions, as a trained
+    network does): the same seeded episodes (sub-env ``i`` is seeded ``seed + i``, as a single env would be)
+    in a fraction of the time.
     """
+    if batched:
+        returns, successes, errors = _episodes_batched(env_id, policy_factory, episodes, seed, env_kwargs)
+    else:
+        returns, successes, errors = _episodes_one_by_one(env_id, policy_factory, episodes, seed, env_kwargs)
+    return {
+        "env": env_id,
+        "episodes": episodes,
+        "success_rate": float(np.mean(successes)),
+        "mean_return": float(np.mean(returns)),
+        "std_return": float(np.std(returns)),
+        "final_error": float(np.mean(errors)),
+    }
+
+
+def _final_error(info):
+    return info["distance"] if "distance" in info else info["tracking_error"]
+
+
+def _episodes_one_by_one(env_id, policy_factory, episodes, seed, env_kwargs):
     env = gym.make(env_id, **env_kwargs)
     policy = policy_factory(env)
     returns, successes, errors = [], [], []
@@ -121,16 +145,27 @@ def evaluate(env_id: str, policy_factory, episodes: int = 100, seed: int = 0, **
             done = term or trunc
         returns.append(total)
         successes.append(bool(info["is_success"]))
-        errors.append(info.get("distance", info.get("tracking_error")))
+        errors.append(_final_error(info))
     env.close()
-    return {
-        "env": env_id,
-        "episodes": episodes,
-        "success_rate": float(np.mean(successes)),
-        "mean_return": float(np.mean(returns)),
-        "std_return": float(np.std(returns)),
-        "final_error": float(np.mean(errors)),
-    }
+    return returns, successes, errors
+
+
+def _episodes_batched(env_id, policy_factory, episodes, seed, env_kwargs):
+    """Each sub-env's first episode; an arm whose episode ended is reset by the next step and ignored."""
+    venv = gym.make_vec(env_id, num_envs=episodes, vectorization_mode="vector_entry_point", **env_kwargs)
+    policy = policy_factory(venv)
+    obs, _ = venv.reset(seed=seed)
+    returns, successes, errors = np.zeros(episodes), np.zeros(episodes, bool), np.zeros(episodes)
+    done = np.zeros(episodes, bool)
+    while not done.all():
+        obs, r, term, trunc, info = venv.step(policy(obs))
+        returns += np.where(done, 0.0, r)
+        end = (term | trunc) & ~done
+        successes[end] = info["is_success"][end]
+        errors[end] = _final_error(info)[end]
+        done |= end
+    venv.close()
+    return returns, successes, errors
 
 
 def results(env_ids, episodes: int = 100) -> list[dict]:

@@ -4,6 +4,7 @@
     mr-gym train --resume runs/reach2r-sac     # after Ctrl-C or a crash: on to the run's total steps
     mr-gym eval --run runs/reach2r-sac [--episodes 100] [--checkpoint STEPS]
     mr-gym render --run runs/reach2r-sac [--gif runs/reach2r-sac/policy.gif]
+    mr-gym zoo-config --algo ppo --out ppo.yml   # rl-zoo3 hyperparameters from the tuned ones
     mr-gym demo
 
 This module only parses the command line into :mod:`mr_gym.envs.training`'s types; a run that
@@ -29,17 +30,19 @@ def parser() -> argparse.ArgumentParser:
     t = sub.add_parser("train", help="train an agent; writes a run folder")
     t.add_argument("--env", help=f"one of {', '.join(ALL_IDS)}")
     t.add_argument("--algo", help=f"one of {', '.join(ALGORITHMS)}")
-    t.add_argument("--timesteps", type=int, default=50_000)
+    t.add_argument("--timesteps", type=int, help="total environment steps (default: the tuned value)")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--out", help="the run folder")
     t.add_argument("--resume", metavar="RUN", help="continue an interrupted run folder to its total steps")
-    t.add_argument("--n-envs", type=int, default=1, help="> 1 trains on the batched physics (SB3VecEnv)")
+    t.add_argument("--n-envs", type=int, help="arms trained on at once; > 1 is the batched physics (SB3VecEnv); "
+                   "default: the tuned value (PPO: hundreds; SAC, TD3: 1)")  # fmt: skip
     t.add_argument("--hp", action="append", default=[], metavar="KEY=VALUE", help="override a hyperparameter")
     t.add_argument("--env-kwarg", action="append", default=[], metavar="KEY=VALUE",
                    help="an env argument, e.g. gravity_compensation=true")  # fmt: skip
     t.add_argument("--eval-episodes", type=int, default=100)
-    t.add_argument("--curve-points", type=int, default=10)
-    t.add_argument("--curve-episodes", type=int, default=20)
+    t.add_argument("--curve-points", type=int, default=20, help="learning-curve evaluations during training")
+    t.add_argument("--curve-episodes", type=int, default=100,
+                   help="seeded episodes each (run at once in a vector env)")  # fmt: skip
     t.add_argument("--threads", type=int, default=1, help="torch threads (1 is fastest for small networks)")
     t.add_argument("--force", action="store_true", help="overwrite a run folder that holds this same run")
     t.add_argument("--no-progress", action="store_true")
@@ -51,6 +54,9 @@ def parser() -> argparse.ArgumentParser:
     r = sub.add_parser("render", help="write a GIF of a trained policy")
     r.add_argument("--run", required=True)
     r.add_argument("--gif")
+    z = sub.add_parser("zoo-config", help="write rl-zoo3 hyperparameters (YAML) from the tuned ones")
+    z.add_argument("--algo", required=True, help=f"one of {', '.join(ALGORITHMS)}")
+    z.add_argument("--out", required=True, help="the YAML file, e.g. ppo.yml")
     sub.add_parser("demo", help="the main job: models, environments, speed")
     return ap
 
@@ -85,6 +91,10 @@ def _run(args) -> None:
         print(table(training.evaluate_run(args.run, args.episodes, args.seed, args.checkpoint)))
     elif args.cmd == "render":
         print(f"wrote {training.render_run(args.run, args.gif)}")
+    elif args.cmd == "zoo-config":
+        from .training.zoo import write_zoo_config
+
+        print(f"wrote {write_zoo_config(args.algo, args.out)}")
     else:
         from .demo import main as demo
 

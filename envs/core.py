@@ -30,14 +30,16 @@ import os
 from typing import Any
 
 import gymnasium as gym
+import numba
 import numpy as np
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from mr_gym.symbolic import compile_model, robots
-from mr_gym.symbolic.checks import check_flag, check_number
+from mr_gym.symbolic.checks import check_count, check_flag, check_number
 from mr_gym.symbolic.robots import Robot
+from mr_gym.symbolic.threads import ThreadChoice, on_threads, thread_candidates, usable_cpus
 
 from . import kernels
 from .sim import SimSpec
@@ -90,6 +92,7 @@ class ArmTask:
         gravity_compensation: bool = False,
         ctrl_cost: float = 1e-3,
         robot_kwargs: dict | None = None,
+        threads: int | None = None,
     ):
         self.robot = resolve_robot(robot, robot_kwargs)
         self.model = compile_model(self.robot, progress=True)
@@ -127,8 +130,26 @@ class ArmTask:
         self.a = np.zeros((self.num, n))  # the last clipped action
         self.out = np.zeros((self.num, len(self.info_keys) + 2))
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n,), np.float32)
-        self.parallel = self.num >= kernels.PARALLEL_MIN_BATCH
-        self._physics = kernels.physics_kernel(self.model, parallel=self.parallel)
+        if threads is not None:
+            check_count("threads", threads, most=numba.config.NUMBA_NUM_THREADS)
+        self.requested_threads = threads
+        #: name -> the :class:`~mr_gym.symbolic.threads.ThreadChoice` running that batched kernel
+        self.thread_choices: dict[str, ThreadChoice] = {}
+        self._physics = self._thread_choice("physics", lambda parallel: kernels.physics_kernel(self.model, parallel))
+
+    def _thread_choice(self, name: str, build) -> ThreadChoice:
+        """The kernel ``build(parallel)`` on the threads asked for (``threads=``), else on whichever count its
+        timings favour (:class:`~mr_gym.symbolic.threads.ThreadChoice`; batches under
+        :data:`~mr_gym.envs.kernels.PARALLEL_MIN_BATCH` stay serial)."""
+        if self.requested_threads is not None:
+            counts = [self.requested_threads]
+        elif self.num < kernels.PARALLEL_MIN_BATCH:
+            counts = [1]
+        else:
+            counts = thread_candidates(usable_cpus())
+        builds = {k: on_threads(build(True), k) if k > 1 else build(False) for k in counts}
+        choice = self.thread_choices[name] = ThreadChoice(builds)
+        return choice
 
     def _check_explicit_damping(self):
         """RK4 evaluates the damping explicitly: it is stable only while ``h * lambda_max(M^-1 B) < 2.78``. Past
@@ -147,6 +168,11 @@ class ArmTask:
                 f"{self.sim.dt / self.sim.substeps:g} s (h * lambda_max(M^-1 B) = {self.sim.dt / self.sim.substeps * rate:.3g} "
                 f"> 2.5); use integrator='euler' (damping implicit) or substeps >= {need}"
             )
+
+    @property
+    def threads(self) -> dict[str, int]:
+        """The thread count each batched kernel runs on now (``{"physics": 1, "observe": 2}``)."""
+        return {name: c.threads for name, c in self.thread_choices.items()}
 
     # the simulation settings, read from the spec
     dt = property(lambda self: self.sim.dt, doc="Seconds a control step.")

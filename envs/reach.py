@@ -60,7 +60,7 @@ class ReachTask(ArmTask):
         self._offsets = kernels.offsets(self.layout, kernels.REACH_FIELDS)
         self.single_observation_space = self._space()
         self._alloc_obs()
-        self._kernel = kernels.reach_kernel(self.model, self.dims, parallel=self.parallel)
+        self._kernel = self._thread_choice("observe", lambda p: kernels.reach_kernel(self.model, self.dims, p))
 
     def _bounds(self):
         R = self.reach

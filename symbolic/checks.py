@@ -29,10 +29,12 @@ def check_number(name: str, value, *, positive: bool = False, allow_none: bool =
     return value
 
 
-def check_count(name: str, value, least: int = 1) -> int:
-    """``value`` as an int if it is a whole number ``>= least``."""
+def check_count(name: str, value, least: int = 1, most: int | None = None) -> int:
+    """``value`` as an int if it is a whole number ``>= least`` (and ``<= most``, if given)."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < least:
         raise ValueError(f"{name} must be a whole number >= {least}; got {value!r}")
+    if most is not None and value > most:
+        raise ValueError(f"{name} must be at most {most}; got {value!r}")
     return int(value)
 
 

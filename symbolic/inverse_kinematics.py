@@ -16,11 +16,38 @@ import numpy as np
 
 from ._backend import NUMPY, backend_of
 from .checks import check_count, check_number
+from .ik_kernel import (
+    ERR_OMEGA,
+    ERR_V,
+    ITERATIONS,
+    LAMBDA_DOWN,
+    LAMBDA_MIN,
+    LAMBDA_STALL,
+    LAMBDA_UP,
+    RESTARTS,
+    SUCCESS,
+    ik_batch,
+    ik_one,
+    ik_single,
+    transform_defects,
+)
 from .kinematics import fkin_body, fkin_space, jacobian_body, jacobian_space
-from .rigid_motions import adjoint, checked_transform, matrix_log6, se3_to_vec, trans_inv
+from .rigid_motions import (
+    ROTATION_TOL,
+    adjoint,
+    checked_transform,
+    matrix_log6,
+    project_to_so3,
+    se3_to_vec,
+    trans_inv,
+    vec_to_so3,
+)
+from .threads import ThreadChoice, on_threads, thread_candidates, usable_cpus
 
 __all__ = [
+    "ClosedFormIK",
     "IKResult",
+    "analytic_ik",
     "generalized_inverse",
     "ik_planar_2r",
     "ik_planar_3r",
@@ -31,6 +58,7 @@ __all__ = [
     "left_inverse",
     "newton_raphson",
     "right_inverse",
+    "ur_family_parameters",
     "wrap_angles",
 ]
 
@@ -183,14 +211,15 @@ def ikin_space(Slist, M, T, thetalist0, eomg: float = 1e-3, ev: float = 1e-3, ma
 # --------------------------------------------------------------------------- robust IK
 @dataclass
 class IKResult:
-    """The outcome of :func:`ikin`."""
+    """The outcome of :func:`ikin`: for a batch of poses each field has the batch's leading dimension
+    (``theta`` (B, n), ``success`` (B,), ...)."""
 
     theta: np.ndarray
-    success: bool
-    iterations: int  # total over all attempts
-    restarts: int
-    error_omega: float  # |omega_b| of the final error twist
-    error_v: float  # |v_b|
+    success: bool | np.ndarray
+    iterations: int | np.ndarray  # total over all attempts
+    restarts: int | np.ndarray
+    error_omega: float | np.ndarray  # |omega_b| of the final error twist
+    error_v: float | np.ndarray  # |v_b|
 
     def __iter__(self):  # allows ``theta, success = ikin(...)`` like the library
         return iter((self.theta, self.success))
@@ -209,6 +238,7 @@ def ikin(
     damping: float = 1e-4,
     joint_limits=None,
     seed=None,
+    compiled: bool = True,
 ) -> IKResult:
     """Robust numerical IK: damped Newton-Raphson (Levenberg-Marquardt) on the body error twist (ch 6.2).
 
@@ -216,41 +246,179 @@ def ikin(
     not reduce ``|V_b|`` is rejected and ``lambda`` raised, an accepted one lowers
     it, so the solver is Newton-Raphson near a solution and gradient descent near
     singularities. Angles are wrapped into ``(-pi, pi]`` (revolute joints) or
-    clipped to ``joint_limits`` (an ``(n, 2)`` array of ``[low, high]``). When an
-    attempt stalls it restarts from a uniformly random configuration (seeded).
-    ``theta0=None`` starts from a random configuration too.
+    clipped to ``joint_limits`` (an ``(n, 2)`` array of ``[low, high]``); a joint at a limit whose step
+    points out of it is held there and the step solved for the others (the active set of box-constrained
+    least squares). When an
+    attempt stalls it restarts from a uniformly random configuration (drawn from
+    ``np.random.default_rng(seed)``, in order). ``theta0=None`` starts from a random configuration too.
+
+    ``T`` of shape ``(B, 4, 4)`` (and ``theta0`` ``(B, n)`` or ``None``) solves a batch in one call, pose ``b``
+    exactly as ``ikin(Slist, M, T[b], theta0[b], seed=np.random.SeedSequence(seed).spawn(B)[b])`` alone, in
+    parallel where it pays (:class:`~mr_gym.symbolic.threads.ThreadChoice`).
+
+    ``compiled=True`` (the default) runs every iteration inside one numba kernel
+    (:mod:`mr_gym.symbolic.ik_kernel`); ``compiled=False`` runs the same algorithm as a NumPy loop (the
+    reference the kernel is tested against, iteration for iteration).
     """
-    M = checked_transform(NUMPY, M, "M")
-    T = checked_transform(NUMPY, T, "T")
-    S = NUMPY.mat(Slist, (6, None), "Slist")
+    S, M, lo, hi, wrap = _chain_checked(Slist, M, joint_limits)
     n = S.shape[1]
     eomg, ev = check_number("eomg", eomg, positive=True), check_number("ev", ev, positive=True)
     max_iterations, restarts = check_count("max_iterations", max_iterations), check_count("restarts", restarts, 0)
     damping = check_number("damping", damping, positive=True)
-    rng = np.random.default_rng(seed)
+    Ta = np.asarray(T, dtype=float) if not (isinstance(T, np.ndarray) and T.dtype == np.float64) else T
+    if compiled and Ta.shape == (4, 4) and (theta0 is None or np.shape(theta0) == (n,)):
+        fast = _ikin_one_fast(S, M, lo, hi, wrap, Ta, theta0, eomg, ev, max_iterations, restarts, damping, seed)
+        if fast is not None:
+            return fast
+    Ts = _transforms(T, "T")
+    batched = np.ndim(T) == 3
+    B = Ts.shape[0]
+    if theta0 is not None:
+        theta0 = NUMPY.mat(theta0, (B, n) if batched else (n,), "theta0").reshape(B, n)
+    rngs = _generators(seed, B, batched) if (theta0 is None or not compiled) else None
+    theta = np.empty((B, n))
+    for b in range(B):
+        theta[b] = _legal(theta0[b], lo, hi, wrap) if theta0 is not None else rngs[b].uniform(lo, hi)
+    args = (S, M, eomg, ev, max_iterations, damping, lo, hi, wrap)
+    if not compiled:
+        outs = [_ikin_numpy(*args, Ts[b], theta[b], restarts, rngs[b]) for b in range(B)]
+        cols = list(zip(*outs, strict=True))
+        out = _result(np.array(cols[0]), *(np.array(c) for c in cols[1:]))
+    else:
+        out = _ikin_compiled(args, Ts, theta, restarts, rngs, seed, batched)
+    if batched:
+        return out
+    return IKResult(out.theta[0], bool(out.success[0]), int(out.iterations[0]), int(out.restarts[0]),
+                    float(out.error_omega[0]), float(out.error_v[0]))  # fmt: skip
+
+
+#: (Slist, M, joint_limits) as bytes -> their checked arrays and the joints that wrap: a loop of solves on one
+#: arm checks its chain once
+_CHAINS: dict = {}
+
+
+def _chain_checked(Slist, M, joint_limits):
+    arrays = [np.asarray(x, dtype=float) if x is not None else None for x in (Slist, M, joint_limits)]
+    try:
+        key = tuple((a.shape, a.tobytes()) if a is not None else None for a in arrays)
+    except (TypeError, ValueError):  # not numeric: the checks below say so
+        key = None
+    hit = _CHAINS.get(key) if key is not None else None
+    if hit is not None:
+        return hit
+    S = NUMPY.mat(Slist, (6, None), "Slist")
+    Mc = checked_transform(NUMPY, M, "M")
+    lo, hi, wrap = _limits(S, joint_limits)
+    Mc = _transforms(Mc, "M")[0]  # projected onto SO(3) like T
+    chain = (np.ascontiguousarray(S), np.ascontiguousarray(Mc), lo, hi, wrap)
+    if key is not None:
+        if len(_CHAINS) > 64:
+            _CHAINS.clear()
+        _CHAINS[key] = chain
+    return chain
+
+
+_NO_STARTS = np.empty((0, 0))
+
+
+def _ikin_one_fast(S, M, lo, hi, wrap, T, theta0, eomg, ev, max_iterations, restarts, damping, seed):
+    """One pose, the common case in one kernel call: ``T`` an exact transform, ``theta0`` given (or drawn).
+    ``None`` when ``T`` needs checking or projecting (the general path does it)."""
+    n = S.shape[1]
+    rng = None
+    if theta0 is None:
+        rng = np.random.default_rng(seed)
+        theta = rng.uniform(lo, hi)
+    else:
+        theta = np.array(theta0, dtype=float)
+    out, defects = np.empty(5), np.empty(4)
+    starts = _NO_STARTS if n == 0 else np.empty((0, n))
+    Tc = T if T.flags.c_contiguous else np.ascontiguousarray(T)
+    code = ik_single(S, M, Tc, theta, starts, lo, hi, wrap, eomg, ev, max_iterations, damping, ROTATION_TOL,
+                     defects, out)  # fmt: skip
+    if code == 2:
+        raise ValueError("theta0 contains NaN or infinite entries")
+    if code:
+        return None
+    if out[SUCCESS] < 1 and restarts:
+        rng = rng or np.random.default_rng(seed)
+        rows = rng.uniform(lo, hi, (restarts, n))
+        first_theta, first = theta.copy(), out.copy()
+        theta = np.ascontiguousarray(rows[0])
+        ik_one(S, M, Tc, theta, np.ascontiguousarray(rows[1:]), lo, hi, wrap, eomg, ev, max_iterations, damping, out)
+        out[ITERATIONS] += first[ITERATIONS]
+        out[RESTARTS] += 1
+        if out[SUCCESS] < 1 and math.hypot(first[ERR_OMEGA], first[ERR_V]) <= math.hypot(out[ERR_OMEGA], out[ERR_V]):
+            theta, out[ERR_OMEGA], out[ERR_V] = first_theta, first[ERR_OMEGA], first[ERR_V]
+    return IKResult(theta, bool(out[SUCCESS]), int(out[ITERATIONS]), int(out[RESTARTS]), float(out[ERR_OMEGA]),
+                    float(out[ERR_V]))  # fmt: skip
+
+
+def _result(theta, success, iterations, restarts, wo, wv) -> IKResult:
+    return IKResult(theta, success.astype(bool), iterations.astype(int), restarts.astype(int), wo, wv)
+
+
+def _transforms(T, name) -> np.ndarray:
+    """``T`` as (B, 4, 4) float64, each a homogeneous transform (checked in one compiled pass; a defect goes
+    to :func:`checked_transform` for its message); rotations off SO(3) by more than 1e-12 are projected."""
+    a = np.asarray(T, dtype=float) if not isinstance(T, np.ndarray) or T.dtype != np.float64 else T
+    if a.ndim == 2:
+        a = a[None]
+    if a.ndim != 3 or a.shape[1:] != (4, 4):
+        checked_transform(NUMPY, T, name)  # raises with the shape
+        raise ValueError(f"{name} must have shape (4, 4) or (B, 4, 4); got {np.shape(T)}")
+    a = np.ascontiguousarray(a)
+    defects = np.empty((a.shape[0], 4))
+    transform_defects(a, defects)
+    bad = (defects[:, 0] < 1) | (defects[:, 1] > ROTATION_TOL) | (defects[:, 2] > ROTATION_TOL) | (defects[:, 3] <= 0)
+    for b in np.flatnonzero(bad):
+        checked_transform(NUMPY, a[b], name if a.shape[0] == 1 else f"{name}[{b}]")
+    off = defects[:, 2] > 1e-12
+    if off.any():
+        a = a.copy()
+        for b in np.flatnonzero(off):
+            a[b, :3, :3] = project_to_so3(a[b, :3, :3])
+    return a
+
+
+def _limits(S, joint_limits):
+    n = S.shape[1]
     if joint_limits is None:
         lo, hi = np.full(n, -math.pi), np.full(n, math.pi)
     else:
         lim = NUMPY.mat(joint_limits, (n, 2), "joint_limits")
-        lo, hi = lim[:, 0], lim[:, 1]
+        lo, hi = np.ascontiguousarray(lim[:, 0]), np.ascontiguousarray(lim[:, 1])
         if np.any(lo >= hi):
             raise ValueError("joint_limits rows must be [low, high] with low < high")
     revolute = np.linalg.norm(S[:3], axis=0) > 0.5
     wrap = revolute & (hi - lo >= 2 * math.pi - 1e-9)
+    return lo, hi, wrap
 
-    def legal(theta):
-        theta = np.where(wrap, wrap_angles(theta), theta)
-        return np.clip(theta, lo, hi)
 
-    def sample():
-        return rng.uniform(lo, hi)
+def _legal(theta, lo, hi, wrap):
+    theta = np.where(wrap, wrap_angles(theta), theta)
+    return np.clip(theta, lo, hi)
 
-    theta = sample() if theta0 is None else legal(NUMPY.mat(theta0, (n,), "theta0"))
+
+def _generators(seed, B, batched):
+    """One generator a pose: ``default_rng(seed)`` alone; pose ``b`` of a batch from ``SeedSequence(seed)``'s
+    ``b``-th child (a Generator as ``seed`` is used as it is for a single pose)."""
+    if not batched:
+        return [np.random.default_rng(seed)]
+    if isinstance(seed, np.random.Generator):
+        seed = seed.bit_generator.seed_seq if hasattr(seed.bit_generator, "seed_seq") else None
+    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    return [np.random.default_rng(child) for child in seq.spawn(B)]
+
+
+def _ikin_numpy(S, M, eomg, ev, max_iterations, damping, lo, hi, wrap, T, theta, restarts, rng):
+    """The NumPy reference loop; returns ``(theta, success, iterations, restarts, |omega_b|, |v_b|)``."""
+    n = S.shape[1]
     total = 0
     best = None
     for attempt in range(restarts + 1):
         if attempt:
-            theta = sample()
+            theta = rng.uniform(lo, hi)
         V, Tsb = _body_error(M, S, theta, T)
         err = float(np.linalg.norm(V))
         lam = damping
@@ -262,23 +430,239 @@ def ikin(
             JtJ = Jb.T @ Jb
             g = Jb.T @ V
             while True:
-                step = np.linalg.solve(JtJ + lam * np.eye(n), g)
-                cand = legal(theta + step)
+                K = JtJ + lam * np.eye(n)
+                step = np.linalg.solve(K, g)
+                fixed = ~wrap & (((theta <= lo) & (step < 0)) | ((theta >= hi) & (step > 0)))
+                if fixed.any():  # joints pushed past a limit stay there; the step is solved for the others
+                    K[fixed, :] = 0.0
+                    K[:, fixed] = 0.0
+                    K[fixed, fixed] = 1.0
+                    step = np.linalg.solve(K, np.where(fixed, 0.0, g))
+                cand = _legal(theta + step, lo, hi, wrap)
                 Vc, Tc = _body_error(M, S, cand, T)
                 ec = float(np.linalg.norm(Vc))
                 if ec < err:
                     theta, V, Tsb, err = cand, Vc, Tc, ec
-                    lam = max(lam / 3.0, 1e-12)
+                    lam = max(lam / LAMBDA_DOWN, LAMBDA_MIN)
                     break
-                lam *= 8.0
-                if lam > 1e6:
+                lam *= LAMBDA_UP
+                if lam > LAMBDA_STALL:
                     break
-            if lam > 1e6:
+            if lam > LAMBDA_STALL:
                 break  # stalled: a local minimum or a joint limit
         wo, wv = float(np.linalg.norm(V[:3])), float(np.linalg.norm(V[3:]))
         if best is None or err < best[1]:
             best = (theta.copy(), err, wo, wv)
         if wo <= eomg and wv <= ev:
-            return IKResult(theta, True, total, attempt, wo, wv)
+            return theta, True, total, attempt, wo, wv
     theta, _, wo, wv = best
-    return IKResult(theta, False, total, restarts, wo, wv)
+    return theta, False, total, restarts, wo, wv
+
+
+#: (n, batch size's bit length) -> the ThreadChoice that runs batched solves of that size
+_CHOICES: dict = {}
+
+
+def _batch_kernel(n: int, B: int):
+    key = (n, B.bit_length())
+    if key not in _CHOICES:
+        counts = thread_candidates(usable_cpus()) if B >= 64 else [1]
+        builds = {k: on_threads(ik_batch[True], k) if k > 1 else ik_batch[False] for k in counts}
+        _CHOICES[key] = ThreadChoice(builds, window=1, span=0.0)
+    return _CHOICES[key]
+
+
+def _ikin_compiled(args, Ts, theta, restarts, rngs, seed, batched) -> IKResult:
+    """First attempts of every pose in the kernel; the poses that failed then get their restart configurations
+    (drawn only now, in the order the NumPy loop draws them) and run on from them."""
+    S, M, eomg, ev, max_iterations, damping, lo, hi, wrap = args
+    B, n = theta.shape
+    out = np.empty((B, 5))
+    none = np.empty((B, 0, n))
+    kernel_args = (lo, hi, wrap, eomg, ev, max_iterations, damping)
+    if B == 1:
+        ik_one(S, M, Ts[0], theta[0], none[0], *kernel_args, out[0])
+    else:
+        _batch_kernel(n, B)(S, M, Ts, theta, none, *kernel_args, out)
+    failed = np.flatnonzero(out[:, SUCCESS] < 1)
+    if failed.size and restarts:
+        if rngs is None:
+            rngs = _generators(seed, B, batched)
+        first = theta[failed].copy(), out[failed].copy()
+        starts = np.stack([rngs[b].uniform(lo, hi, (restarts, n)) for b in failed])
+        theta_r = np.ascontiguousarray(starts[:, 0])
+        out_r = np.empty((failed.size, 5))
+        rest = np.ascontiguousarray(starts[:, 1:])
+        if failed.size == 1:
+            ik_one(S, M, Ts[failed[0]], theta_r[0], rest[0], *kernel_args, out_r[0])
+        else:
+            _batch_kernel(n, failed.size)(S, M, np.ascontiguousarray(Ts[failed]), theta_r, rest, *kernel_args, out_r)
+        out_r[:, ITERATIONS] += first[1][:, ITERATIONS]
+        out_r[:, RESTARTS] += 1
+        # a pose that still failed keeps the better of its first attempt and the restarts
+        worse = (out_r[:, SUCCESS] < 1) & (
+            np.hypot(first[1][:, ERR_OMEGA], first[1][:, ERR_V]) <= np.hypot(out_r[:, ERR_OMEGA], out_r[:, ERR_V])
+        )
+        theta_r[worse] = first[0][worse]
+        out_r[worse, ERR_OMEGA] = first[1][worse, ERR_OMEGA]
+        out_r[worse, ERR_V] = first[1][worse, ERR_V]
+        theta[failed] = theta_r
+        out[failed] = out_r
+    return _result(theta, out[:, SUCCESS] > 0, out[:, ITERATIONS], out[:, RESTARTS], out[:, ERR_OMEGA], out[:, ERR_V])
+
+
+# --------------------------------------------------------------------------- closed form: the UR family
+@dataclass
+class ClosedFormIK:
+    """Every solution of a pose in closed form: ``solutions`` ``(k, 6)`` (angles in ``(-pi, pi]``; ``k`` up
+    to 8, 0 when the pose is out of reach), the singular configurations met (``"shoulder"``, ``"elbow"``,
+    ``"wrist"``: there a branch pair merges into one, or at the wrist ``theta_6`` is free and 0 is returned
+    for it) and why a pose has none (``reason``)."""
+
+    solutions: np.ndarray
+    singular: tuple = ()
+    reason: str = ""
+
+    def __len__(self):
+        return len(self.solutions)
+
+
+def _unit(v):
+    return v / np.linalg.norm(v)
+
+
+def _rot(axis, angle):
+    """Rodrigues' formula (ch 3, eq 3.51) for a unit axis."""
+    W = vec_to_so3(axis)
+    return np.eye(3) + math.sin(angle) * W + (1 - math.cos(angle)) * (W @ W)
+
+
+def _signed_angle(a, b, axis):
+    """The angle of the rotation about ``axis`` taking the direction of ``a`` to that of ``b`` (both
+    projected onto the plane normal to ``axis``): Paden-Kahan subproblem 1 (ch 6, exercise)."""
+    a = a - (a @ axis) * axis
+    b = b - (b @ axis) * axis
+    return math.atan2(axis @ np.cross(a, b), a @ b)
+
+
+def _axis_point(S_col):
+    """A screw axis's direction and its point nearest the origin: ``q = omega x v`` for ``v = -omega x q``."""
+    w, v = S_col[:3], S_col[3:]
+    return w, np.cross(w, v)
+
+
+def ur_family_parameters(Slist, M, tol: float = 1e-9) -> dict:
+    """The geometry that makes an arm's IK closed-form the way the UR arms' is: six revolute joints, axis 1
+    perpendicular to axes 2, 3, 4, which are parallel; axis 5 perpendicular to them; axis 6 parallel to
+    them and meeting axis 5. A ``ValueError`` says which condition an arm breaks."""
+    S = NUMPY.mat(Slist, (6, None), "Slist")
+    M = checked_transform(NUMPY, M, "M")
+    if S.shape[1] != 6:
+        raise ValueError(f"no closed form known here: the UR family has 6 joints, this arm {S.shape[1]}")
+    axes = [_axis_point(S[:, j]) for j in range(6)]
+    for j, (w, _) in enumerate(axes):
+        if abs(np.linalg.norm(w) - 1) > tol:
+            raise ValueError(f"no closed form known here: joint {j + 1} is not revolute (the UR family's are)")
+    (w1, q1), (u0, q2), (w3, q3), (w4, q4), (w5, q5), (w6, q6) = axes
+    if np.linalg.norm(np.cross(u0, w3)) > tol or np.linalg.norm(np.cross(u0, w4)) > tol:
+        raise ValueError("no closed form known here: axes 2, 3 and 4 are not parallel")
+    if abs(w1 @ u0) > tol or abs(w5 @ u0) > tol:
+        raise ValueError("no closed form known here: axes 1 and 5 are not perpendicular to axes 2-4")
+    if np.linalg.norm(np.cross(u0, w6)) > tol:
+        raise ValueError("no closed form known here: axis 6 is not parallel to axes 2-4")
+    # where axes 5 and 6 meet: q5 + s w5 = q6 + t w6 (they are perpendicular)
+    A = np.column_stack([w5, -w6])
+    st, *_ = np.linalg.lstsq(A, q6 - q5, rcond=None)
+    p5, p6 = q5 + st[0] * w5, q6 + st[1] * w6
+    if np.linalg.norm(p5 - p6) > 1e-7:
+        raise ValueError(f"no closed form known here: axes 5 and 6 do not meet ({np.linalg.norm(p5 - p6):.3g} apart)")
+    return {"w1": w1, "q1": q1, "u0": u0, "q2": q2, "q3": q3, "q4": q4, "w5": w5, "w6": w6,
+            "s6": float(np.sign(w6 @ u0)), "p56": 0.5 * (p5 + p6), "S": S, "M": M}  # fmt: skip
+
+
+def analytic_ik(robot, T, *, tol: float = 1e-9) -> ClosedFormIK:
+    """All inverse-kinematics solutions of a UR-type arm (three parallel axes) in closed form (ch 6.1, the
+    approach of the 6R PUMA extended to the UR geometry by Paden-Kahan subproblems), for ``robot`` (a
+    :class:`~mr_gym.symbolic.robots.Robot`, or anything with ``Slist`` and ``M``) and a pose ``T``.
+
+    With ``u`` the direction of axes 2-4 and ``P`` the point where axes 5 and 6 meet (it moves with joints
+    1-4 only): (1) joints 2-5 keep ``P``'s distance along ``u`` from axis 1, one equation
+    ``a cos(theta_1) + b sin(theta_1) = w`` with two roots (shoulder left / right); (2) ``u`` makes the angle
+    ``theta_5`` with axis 6, two roots (wrist flip); (3) ``theta_6`` rotates ``u`` seen from the tool into
+    place (subproblem 1); (4) what is left is a planar 3R arm about ``u``: the law of cosines gives
+    ``theta_3`` (elbow up / down), subproblem 1 ``theta_2``, and ``theta_4 = theta_234 - theta_2 - theta_3``.
+    Every candidate is checked by the forward kinematics (within 1e-8) before it is returned.
+    An arm of another geometry is a ``ValueError`` saying why (:func:`ur_family_parameters`).
+    """
+    g = ur_family_parameters(robot.Slist, robot.M)
+    T = checked_transform(NUMPY, T, "T")
+    S, M = g["S"], g["M"]
+    R, p = T[:3, :3], T[:3, 3]
+    MR = M[:3, :3]
+    w1, q1, u0 = g["w1"], g["q1"], g["u0"]
+    P = p - R @ MR.T @ (M[:3, 3] - g["p56"])  # where axes 5 and 6 meet, for this pose
+    w = u0 @ (g["p56"] - q1)
+    a, b = u0 @ (P - q1), np.cross(w1, u0) @ (P - q1)
+    rho = math.hypot(a, b)
+    singular = set()
+    if rho < abs(w) - tol:
+        return ClosedFormIK(np.zeros((0, 6)), (), "out of reach: the wrist point is too near axis 1")
+    delta = math.acos(min(1.0, abs(w) / rho)) if rho > 0 else 0.0
+    if delta < 1e-7:
+        singular.add("shoulder")
+    base = math.atan2(b, a) if w >= 0 else math.atan2(b, a) + math.pi
+    thetas1 = {base + delta, base - delta} if delta >= 1e-7 else {base}
+    z6 = R @ MR.T @ g["w6"]
+    A2 = g["q3"] - g["q2"]
+    A2 = A2 - (A2 @ u0) * u0
+    B2 = g["q4"] - g["q3"]
+    B2 = B2 - (B2 @ u0) * u0
+    la, lb = np.linalg.norm(A2), np.linalg.norm(B2)
+    phi_home = _signed_angle(A2, B2, u0)
+    ref = _unit(np.cross(u0, w1))  # a direction normal to u, for theta_234
+    Minv = trans_inv(M)
+    out, reasons = [], set()
+    for t1 in thetas1:
+        u = _rot(w1, t1) @ u0
+        c5 = g["s6"] * (u @ z6)
+        t5 = math.acos(min(1.0, max(-1.0, c5)))
+        wrist = abs(math.sin(t5)) < 1e-7
+        if wrist:
+            singular.add("wrist")
+        for th5 in {t5, -t5} if not wrist else {t5}:
+            Q = _rot(w1, t1).T @ R @ MR.T
+            c = Q.T @ u0
+            e = _rot(g["w5"], -th5) @ u0
+            th6 = 0.0 if wrist else -_signed_angle(e, c, g["w6"])
+            E = _exp_screw(S[:, 0], -t1) @ T @ Minv @ _exp_screw(S[:, 5], -th6) @ _exp_screw(S[:, 4], -th5)
+            t234 = _signed_angle(ref, E[:3, :3] @ ref, u0)
+            d = E[:3, :3] @ g["q4"] + E[:3, 3] - g["q2"]
+            d = d - (d @ u0) * u0
+            cg = (d @ d - la * la - lb * lb) / (2 * la * lb)
+            if abs(cg) > 1 + 1e-9:
+                reasons.add("out of reach: the wrist point is beyond the arm's two links")
+                continue
+            gamma = math.acos(min(1.0, max(-1.0, cg)))
+            if abs(math.sin(gamma)) < 1e-7:
+                singular.add("elbow")
+            for gm in {gamma, -gamma} if abs(math.sin(gamma)) >= 1e-7 else {gamma}:
+                th3 = gm - phi_home
+                th2 = _signed_angle(A2 + _rot(u0, th3) @ B2, d, u0)
+                th4 = t234 - th2 - th3
+                out.append(wrap_angles(np.array([t1, th2, th3, th4, th5, th6])))
+    kept = []
+    for th in out:
+        if np.abs(fkin_space(M, S, th) - T).max() > 1e-8:
+            continue  # a root of one equation that the pose as a whole does not satisfy
+        if not any(np.abs(wrap_angles(th - k)).max() < 1e-9 for k in kept):
+            kept.append(th)
+    sols = np.array(kept) if kept else np.zeros((0, 6))
+    reason = "" if kept else (" ; ".join(sorted(reasons)) or "out of reach")
+    return ClosedFormIK(sols, tuple(sorted(singular)), reason)
+
+
+def _exp_screw(S_col, theta):
+    """``e^{[S] theta}`` of one screw column (ch 3, Proposition 3.25)."""
+    from .rigid_motions import matrix_exp6, vec_to_se3
+
+    return matrix_exp6(vec_to_se3(S_col * theta))

@@ -11,15 +11,26 @@ The command line (:mod:`mr_gym.envs.cli`) only parses arguments into these types
 """
 
 from .algorithms import ALGORITHMS, Algorithm
-from .config import RunConfig, RunError, TrainOptions, check_env_kwargs, env_arguments, load_hyperparams, parse_pairs
+from .config import (
+    RunConfig,
+    RunError,
+    TrainOptions,
+    check_env_kwargs,
+    env_arguments,
+    load_hyperparams,
+    parse_pairs,
+    tuned_run,
+)
 from .run import (
     RunInterrupted,
     compare,
     evaluate_run,
     load_run,
     make_vec_env,
+    plot_curves,
     render_run,
     resume,
+    time_to,
     train,
     train_command,
 )
@@ -39,8 +50,11 @@ __all__ = [
     "load_run",
     "make_vec_env",
     "parse_pairs",
+    "plot_curves",
     "render_run",
     "resume",
+    "time_to",
     "train",
     "train_command",
+    "tuned_run",
 ]

@@ -9,7 +9,37 @@ import numpy as np
 
 from .config import RunError
 
-__all__ = ["ALGORITHMS", "Algorithm"]
+__all__ = ["ALGORITHMS", "Algorithm", "LinearSchedule"]
+
+#: hyperparameters SB3 takes as a schedule of the remaining progress (1 at the start, 0 at the end)
+SCHEDULED = ("learning_rate", "clip_range")
+
+
+class LinearSchedule:
+    """``"lin_3e-4"`` (rl-zoo3's notation): ``initial * progress_remaining``, from ``initial`` down to 0 at the
+    end of training. A class rather than a closure, so a saved model pickles it."""
+
+    def __init__(self, initial: float):
+        self.initial = float(initial)
+
+    def __call__(self, progress_remaining: float) -> float:
+        return progress_remaining * self.initial
+
+    def __repr__(self):
+        return f"lin_{self.initial:g}"
+
+    @classmethod
+    def parse(cls, name: str, value):
+        """A number as it is; ``"lin_X"`` as a schedule; anything else is a :class:`RunError` naming ``name``."""
+        if not isinstance(value, str):
+            return value
+        try:
+            kind, initial = value.split("_", 1)
+            if kind != "lin":
+                raise ValueError
+            return cls(float(initial))
+        except ValueError:
+            raise RunError(f"{name} takes a number or lin_<initial> (linear decay to 0); got {value!r}") from None
 
 
 @dataclass(frozen=True)
@@ -30,6 +60,9 @@ class Algorithm:
         """The untrained model on ``venv``: ``net_arch``, ``her`` (+ ``n_sampled_goal``, ``goal_selection_strategy``)
         and ``action_noise_std`` are translated; every other hyperparameter is the SB3 constructor's keyword."""
         hp = dict(hyperparams)
+        for key in SCHEDULED:
+            if key in hp:
+                hp[key] = LinearSchedule.parse(key, hp[key])
         kwargs = {"policy_kwargs": {"net_arch": hp.pop("net_arch")}} if "net_arch" in hp else {}
         if hp.pop("her", False):
             if not self.off_policy:

@@ -16,6 +16,7 @@ from mr_gym.symbolic.checks import check_count
 
 __all__ = [
     "HYPERPARAMS",
+    "RUN_DEFAULTS",
     "RunConfig",
     "RunError",
     "TrainOptions",
@@ -24,6 +25,7 @@ __all__ = [
     "env_arguments",
     "load_hyperparams",
     "parse_pairs",
+    "tuned_run",
 ]
 
 HYPERPARAMS = Path(__file__).resolve().parents[1] / "hyperparams.toml"
@@ -109,13 +111,31 @@ def check_env_kwargs(env_id: str, kwargs: dict) -> dict:
     return out
 
 
-def load_hyperparams(env_id: str, algo: str, overrides: dict | None = None) -> dict:
-    """The algorithm's defaults, then the env's tuned values (``hyperparams.toml``), then ``overrides``."""
+def _tuned(env_id: str, algo: str) -> dict:
+    """The algorithm's defaults, then the env's tuned values (``hyperparams.toml``), ``n_envs`` included."""
     table = _toml(HYPERPARAMS.read_text())
     hp = dict(table["defaults"][algo])
     hp.update(table.get(env_id, {}).get(algo, {}))
+    return hp
+
+
+#: what a run is, beside the algorithm's hyperparameters, and its value where the table says nothing
+RUN_DEFAULTS = {"n_envs": 1, "timesteps": 50_000}
+
+
+def load_hyperparams(env_id: str, algo: str, overrides: dict | None = None) -> dict:
+    """The algorithm's defaults, then the env's tuned values (``hyperparams.toml``), then ``overrides`` (the
+    algorithm's hyperparameters only: how many arms and steps are :func:`tuned_run`)."""
+    hp = {k: v for k, v in _tuned(env_id, algo).items() if k not in RUN_DEFAULTS}
     hp.update(overrides or {})
     return hp
+
+
+def tuned_run(env_id: str, algo: str) -> dict:
+    """The tuned ``n_envs`` (arms trained on at once) and ``timesteps`` of ``algo`` on ``env_id``
+    (``hyperparams.toml``; else :data:`RUN_DEFAULTS`)."""
+    table = _tuned(env_id, algo)
+    return {k: int(table.get(k, v)) for k, v in RUN_DEFAULTS.items()}
 
 
 @dataclass(frozen=True)
@@ -149,8 +169,12 @@ class RunConfig:
 
     @classmethod
     def tuned(cls, env: str, algo: str, *, overrides: dict | None = None, **fields) -> RunConfig:
-        """A config with the tuned hyperparameters of ``env`` and ``algo``, and ``overrides`` of them."""
+        """A config with the tuned hyperparameters of ``env`` and ``algo``, and ``overrides`` of them; ``n_envs``
+        and ``timesteps`` left out (or ``None``) are the tuned ones."""
         cls(env=env, algo=algo)  # the env and algorithm checked before the hyperparameter table is read
+        for key, value in tuned_run(env, algo).items():
+            if fields.get(key) is None:
+                fields[key] = value
         return cls(env=env, algo=algo, hyperparams=load_hyperparams(env, algo, overrides), **fields)
 
     def to_dict(self) -> dict:
@@ -173,8 +197,8 @@ class TrainOptions:
     and ``force`` (retrain a folder that holds this same run)."""
 
     eval_episodes: int = 100
-    curve_points: int = 10
-    curve_episodes: int = 20
+    curve_points: int = 20
+    curve_episodes: int = 100
     threads: int = 1
     progress: bool = True
     force: bool = False

@@ -29,8 +29,10 @@ __all__ = [
     "evaluate_run",
     "load_run",
     "make_vec_env",
+    "plot_curves",
     "render_run",
     "resume",
+    "time_to",
     "train",
     "train_command",
 ]
@@ -85,17 +87,33 @@ def _curve_callback(config: RunConfig, out: Path, every: int, episodes: int):
     from stable_baselines3.common.callbacks import BaseCallback
 
     class LearningCurve(BaseCallback):
-        """Every ``every`` steps: seeded evaluation episodes -> ``curve.json`` (return and success rate)."""
+        """Every ``every`` steps: ``episodes`` seeded evaluation episodes at once (a native vector env) ->
+        ``curve.json``: success rate and return against steps and against ``seconds``, the wall-clock time of
+        training so far (the evaluations themselves not counted)."""
 
         def __init__(self):
             super().__init__()
             self.points = []
             self.next = 0
+            self.seconds_before = 0.0  # training time of earlier sessions of a resumed run
+            self.eval_seconds = 0.0
+            self.t0 = None
+
+        def _on_training_start(self):
+            self.t0 = time.perf_counter()
+            self.eval_seconds = 0.0
+
+        def seconds(self) -> float:
+            return self.seconds_before + time.perf_counter() - self.t0 - self.eval_seconds
 
         def record(self, model, timesteps: int):
             """Evaluate ``model`` now and add the point (also the final point, after learning)."""
-            r = evaluate(config.env, _policy(model), episodes=episodes, seed=config.seed + 10_000, **config.env_kwargs)
-            self.points.append({"timesteps": int(timesteps), **r})
+            seconds = self.seconds() if self.t0 is not None else self.seconds_before
+            t = time.perf_counter()
+            r = evaluate(config.env, _policy(model), episodes=episodes, seed=config.seed + 10_000, batched=True,
+                         **config.env_kwargs)  # fmt: skip
+            self.eval_seconds += time.perf_counter() - t
+            self.points.append({"timesteps": int(timesteps), "seconds": round(seconds, 2), **r})
             (out / "curve.json").write_text(json.dumps(self.points, indent=1))
             return r
 
@@ -110,22 +128,44 @@ def _curve_callback(config: RunConfig, out: Path, every: int, episodes: int):
     return LearningCurve()
 
 
+def time_to(points, success: float = 0.9) -> dict | None:
+    """The first curve point at ``success`` or better: ``{"timesteps", "seconds"}``; ``None`` if none is."""
+    for p in points:
+        if p["success_rate"] >= success:
+            return {"timesteps": p["timesteps"], "seconds": p.get("seconds")}
+    return None
+
+
 def _plot_curve(points, path, title):
+    plot_curves({title: points}, path)
+
+
+def plot_curves(curves: dict, path, success: float = 0.9):
+    """Success rate and mean return against environment steps and against wall-clock seconds, one line per
+    run (``{label: curve points}``), the ``success`` level dashed."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import matplotlib.ticker
 
-    t = [p["timesteps"] for p in points]
-    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.6))
-    a.plot(t, [p["mean_return"] for p in points], marker="o")
-    a.set(xlabel="environment steps", ylabel="mean return", title=title)
-    b.plot(t, [100 * p["success_rate"] for p in points], marker="o", color="tab:green")
-    b.set(xlabel="environment steps", ylabel="success rate (%)", ylim=(-5, 105), title="evaluation success")
-    for ax in (a, b):
-        ax.grid(alpha=0.3)
+    fig, axes = plt.subplots(2, 2, figsize=(10, 6.4), sharey="row")
+    for label, points in curves.items():
+        t = [p["timesteps"] for p in points]
+        s = [p.get("seconds", float("nan")) for p in points]
+        for col, x in enumerate((t, s)):
+            axes[0, col].plot(x, [100 * p["success_rate"] for p in points], marker=".", label=label)
+            axes[1, col].plot(x, [p["mean_return"] for p in points], marker=".", label=label)
+    for col, xlabel in enumerate(("environment steps", "wall-clock seconds of training")):
+        axes[0, col].axhline(100 * success, ls="--", color="grey", lw=0.8)
+        axes[0, col].set(ylabel="success rate (%)" if col == 0 else None, ylim=(-5, 105))
+        axes[1, col].set(xlabel=xlabel, ylabel="mean return" if col == 0 else None)
+    for ax in axes[:, 0]:
         ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x / 1000:g}k"))
+    for ax in axes.flat:
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(" vs ".join(curves) if len(curves) > 1 else next(iter(curves)))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -178,7 +218,8 @@ def compare(env_id, model, episodes, seed=0, env_kwargs=None) -> list[dict]:
     count("--episodes", episodes)
     rows = []
     for name, factory in (("trained", _policy(model)), ("model-based", baseline_for), ("random", RandomPolicy)):
-        r = evaluate(env_id, factory, episodes=episodes, seed=seed, **(env_kwargs or {}))
+        batched = name == "trained"  # a network takes a batch; the baselines steer one arm at a time
+        r = evaluate(env_id, factory, episodes=episodes, seed=seed, batched=batched, **(env_kwargs or {}))
         rows.append({"policy": name, **r})
     return rows
 
@@ -242,7 +283,8 @@ def _learn(model, config: RunConfig, out: Path, options: TrainOptions, curve, wa
         model.save(out / "model.zip")
         if algo.off_policy:
             model.save_replay_buffer(out / "replay_buffer.pkl")
-        _write_state(out, status="interrupted", timesteps=int(model.num_timesteps), wall_seconds=wall)
+        _write_state(out, status="interrupted", timesteps=int(model.num_timesteps), wall_seconds=wall,
+                     train_seconds=curve.seconds())  # fmt: skip
         raise RunInterrupted(
             f"interrupted at {model.num_timesteps:,} of {config.timesteps:,} steps; the model is saved in "
             f"{out / 'model.zip'}; continue with: mr-gym train --resume {out}"
@@ -257,9 +299,9 @@ def _finish(model, config: RunConfig, out: Path, options: TrainOptions, curve, w
     (out / "replay_buffer.pkl").unlink(missing_ok=True)  # an interrupted run's; the run is complete now
     _plot_curve(curve.points, out / "learning_curve.png", f"{config.algo.upper()} on {config.env}")
     rows = compare(config.env, model, options.eval_episodes, env_kwargs=config.env_kwargs)
-    (out / "results.json").write_text(
-        json.dumps({"wall_seconds": wall, "config": config.to_dict(), "evaluation": rows}, indent=2)
-    )
+    results = {"wall_seconds": wall, "train_seconds": curve.points[-1]["seconds"], "to_90": time_to(curve.points),
+               "config": config.to_dict(), "evaluation": rows}  # fmt: skip
+    (out / "results.json").write_text(json.dumps(results, indent=2))
     _write_state(out, status="complete", timesteps=int(model.num_timesteps), wall_seconds=wall)
     print(
         f"\n{config.algo.upper()} on {config.env}, {config.timesteps} steps, seed {config.seed}: {wall / 60:.1f} min\n"
@@ -333,6 +375,7 @@ def resume(run, options: TrainOptions | None = None) -> Path:
     if (out / "curve.json").exists():
         curve.points = [p for p in _read_json(out / "curve.json", "curve") if p["timesteps"] <= model.num_timesteps]
         curve.next = (curve.points[-1]["timesteps"] + every) if curve.points else 0
+    curve.seconds_before = float(state.get("train_seconds", curve.points[-1]["seconds"] if curve.points else 0.0))
     wall = _learn(model, config, out, options, curve, float(state.get("wall_seconds", 0.0)))
     return _finish(model, config, out, options, curve, wall)
 

@@ -1,0 +1,78 @@
+"""rl-zoo3 hyperparameter files from ``hyperparams.toml``: RL Baselines3 Zoo trains with our tuned settings.
+
+    mr-gym zoo-config --algo ppo --out ppo.yml
+    python -m rl_zoo3.train --algo ppo --env mr/Reach2R-v0 --gym-packages mr_gym -conf ppo.yml
+
+One YAML file per algorithm, one entry per registered env with a fixed arm, in the zoo's own
+format: ``n_envs`` and ``n_timesteps`` (our tuned run), ``policy`` (``MultiInputPolicy`` for the
+goal envs' ``Dict`` observations), the SB3 keywords as they are, and the three we translate:
+``net_arch`` -> ``policy_kwargs``, ``her`` -> ``replay_buffer_class: HerReplayBuffer`` with its
+``replay_buffer_kwargs``, ``action_noise_std`` -> ``noise_type: normal`` / ``noise_std``. The
+zoo steps its ``n_envs`` single envs in a ``DummyVecEnv``; ``mr-gym train`` steps them as one
+batch (:class:`~mr_gym.envs.sb3.SB3VecEnv`), which is what makes hundreds of envs cheap.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium as gym
+
+from .algorithms import ALGORITHMS
+from .config import RunError, load_hyperparams, tuned_run
+
+__all__ = ["write_zoo_config", "zoo_config", "zoo_entry"]
+
+
+def _python(value) -> str:
+    return repr(value)
+
+
+def zoo_entry(env_id: str, algo: str) -> dict:
+    """One env's rl-zoo3 hyperparameters for ``algo`` (a dict the zoo's YAML loader would give)."""
+    from mr_gym import envs  # noqa: F401 - registers the ids
+
+    hp = load_hyperparams(env_id, algo)
+    run = tuned_run(env_id, algo)
+    goal = isinstance(gym.make(env_id).observation_space, gym.spaces.Dict)
+    entry = {"n_envs": run["n_envs"], "n_timesteps": float(run["timesteps"]),
+             "policy": "MultiInputPolicy" if goal else "MlpPolicy"}  # fmt: skip
+    if "net_arch" in hp:
+        entry["policy_kwargs"] = f"dict(net_arch={_python(hp.pop('net_arch'))})"
+    if hp.pop("her", False):
+        entry["replay_buffer_class"] = "HerReplayBuffer"
+        kwargs = ", ".join(
+            f"{k}={_python(hp.pop(k))}" for k in ("n_sampled_goal", "goal_selection_strategy") if k in hp
+        )
+        entry["replay_buffer_kwargs"] = f"dict({kwargs})"
+    std = hp.pop("action_noise_std", None)
+    if std:
+        entry["noise_type"] = "normal"
+        entry["noise_std"] = float(std)
+    entry.update(hp)
+    return entry
+
+
+def zoo_config(algo: str) -> dict:
+    """Every registered fixed-arm env's :func:`zoo_entry` for ``algo``, keyed by env id (the zoo's ``-conf`` file)."""
+    from mr_gym.envs import ENV_IDS
+
+    if algo not in ALGORITHMS:
+        raise RunError(f"unknown algorithm {algo!r}; choose one of {', '.join(ALGORITHMS)}")
+    return {env_id: zoo_entry(env_id, algo) for env_id in ENV_IDS}
+
+
+def write_zoo_config(algo: str, path) -> Path:
+    """Write :func:`zoo_config` as YAML to ``path`` (folders are created)."""
+    import yaml
+
+    path = Path(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        header = (
+            f"# rl-zoo3 hyperparameters for {algo}, written by `mr-gym zoo-config` from mr-gym's hyperparams.toml\n"
+        )
+        path.write_text(header + yaml.safe_dump(zoo_config(algo), sort_keys=False))
+    except OSError as e:
+        raise RunError(f"cannot write {path} ({e.strerror or e})") from None
+    return path
