@@ -104,7 +104,10 @@ def main(argv=None):
             c = res["config"]
             curves[f"{c['algo'].upper()}, {c.get('n_envs', 1)} env(s), seed {c['seed']}"] = res["curve"]
         out = (args.docs or Path(".")) / f"{args.compare_name}.png"
-        plot_curves(curves, out)
+        envs = sorted({_load(run)["config"]["env"] for run in args.compare})
+        plot_curves(
+            curves, out, title=f"{', '.join(envs)}: " + " vs ".join(dict.fromkeys(k.split(",")[0] for k in curves))
+        )
         print(f"\nwrote {out}")
 
 

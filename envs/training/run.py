@@ -137,12 +137,13 @@ def time_to(points, success: float = 0.9) -> dict | None:
 
 
 def _plot_curve(points, path, title):
-    plot_curves({title: points}, path)
+    plot_curves({title: points}, path, title=title)
 
 
-def plot_curves(curves: dict, path, success: float = 0.9):
+def plot_curves(curves: dict, path, success: float = 0.9, title: str | None = None):
     """Success rate and mean return against environment steps and against wall-clock seconds, one line per
-    run (``{label: curve points}``), the ``success`` level dashed."""
+    run (``{label: curve points}``), the ``success`` level dashed. Seconds are on a log scale when the runs'
+    times differ by more than 30x (an off-policy run beside a batched one)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -162,10 +163,14 @@ def plot_curves(curves: dict, path, success: float = 0.9):
         axes[1, col].set(xlabel=xlabel, ylabel="mean return" if col == 0 else None)
     for ax in axes[:, 0]:
         ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x / 1000:g}k"))
+    ends = [p[-1].get("seconds") or 0 for p in curves.values() if p]
+    if len(ends) > 1 and min(ends) > 0 and max(ends) / min(ends) > 30:
+        for ax in axes[:, 1]:
+            ax.set_xscale("log")
     for ax in axes.flat:
         ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=8)
-    fig.suptitle(" vs ".join(curves) if len(curves) > 1 else next(iter(curves)))
+    fig.suptitle(title or (next(iter(curves)) if len(curves) == 1 else "learning curves"))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
