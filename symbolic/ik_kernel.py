@@ -29,6 +29,10 @@ __all__ = ["ik_batch", "ik_one", "ik_single", "log6_into", "poe_fk_jacobian", "t
 #: the damping schedule, shared with the NumPy reference loop: an accepted step divides lambda by LAMBDA_DOWN
 #: (not below LAMBDA_MIN), a rejected one multiplies it by LAMBDA_UP; past LAMBDA_STALL the attempt has stalled
 LAMBDA_DOWN, LAMBDA_UP, LAMBDA_MIN, LAMBDA_STALL = 3.0, 8.0, 1e-12, 1e6
+#: an attempt has stalled too when its error |V_b|, still above STAGNATION_ERROR, has not fallen below
+#: STAGNATION_RATIO of what it was STAGNATION_WINDOW iterations before (crawling along a joint limit or
+#: into a local minimum: a restart is cheaper); shared with the NumPy reference loop
+STAGNATION_WINDOW, STAGNATION_RATIO, STAGNATION_ERROR = 6, 0.5, 1e-3
 
 #: ``out`` columns of the kernels: success, iterations (all attempts), restarts used, |omega_b|, |v_b|
 SUCCESS, ITERATIONS, RESTARTS, ERR_OMEGA, ERR_V = range(5)
@@ -224,6 +228,7 @@ def ik_one(S, M, Tsd, theta, starts, lo, hi, wrap, eomg, ev, max_iterations, dam
     A, L, K = np.empty((n, n)), np.empty((n, n)), np.empty((n, n))
     g, g2, step = np.empty(n), np.empty(n), np.empty(n)
     fixed = np.zeros(n, np.bool_)
+    history = np.empty(STAGNATION_WINDOW)
     cand = np.empty(n)
     best = np.empty(n)
     best_err, best_wo, best_wv = np.inf, 0.0, 0.0
@@ -233,11 +238,16 @@ def ik_one(S, M, Tsd, theta, starts, lo, hi, wrap, eomg, ev, max_iterations, dam
             theta[:] = starts[attempt - 1]
         err = _body_error(S, M, theta, Tsd, V, T, Js, work, Terr)
         lam = damping
-        for _ in range(max_iterations):
+        history[:] = np.inf
+        for it in range(max_iterations):
             wo = math.sqrt(V[0] * V[0] + V[1] * V[1] + V[2] * V[2])
             wv = math.sqrt(V[3] * V[3] + V[4] * V[4] + V[5] * V[5])
             if wo <= eomg and wv <= ev:
                 break
+            k = it % STAGNATION_WINDOW
+            if err > STAGNATION_ERROR and err > STAGNATION_RATIO * history[k]:
+                break  # stalled: no real progress for a while
+            history[k] = err
             total += 1
             for a in range(3):  # T^{-1}, then J_b = Ad_{T^{-1}} J_s
                 for b in range(3):

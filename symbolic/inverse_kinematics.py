@@ -25,6 +25,9 @@ from .ik_kernel import (
     LAMBDA_STALL,
     LAMBDA_UP,
     RESTARTS,
+    STAGNATION_ERROR,
+    STAGNATION_RATIO,
+    STAGNATION_WINDOW,
     SUCCESS,
     ik_batch,
     ik_one,
@@ -249,7 +252,7 @@ def ikin(
     clipped to ``joint_limits`` (an ``(n, 2)`` array of ``[low, high]``); a joint at a limit whose step
     points out of it is held there and the step solved for the others (the active set of box-constrained
     least squares). When an
-    attempt stalls it restarts from a uniformly random configuration (drawn from
+    attempt stalls (``lambda`` past 1e6, or the error not halved in 6 iterations while above 1e-3) it restarts from a uniformly random configuration (drawn from
     ``np.random.default_rng(seed)``, in order). ``theta0=None`` starts from a random configuration too.
 
     ``T`` of shape ``(B, 4, 4)`` (and ``theta0`` ``(B, n)`` or ``None``) solves a batch in one call, pose ``b``
@@ -422,9 +425,14 @@ def _ikin_numpy(S, M, eomg, ev, max_iterations, damping, lo, hi, wrap, T, theta,
         V, Tsb = _body_error(M, S, theta, T)
         err = float(np.linalg.norm(V))
         lam = damping
-        for _ in range(max_iterations):
+        history = [math.inf] * STAGNATION_WINDOW
+        for it in range(max_iterations):
             if np.linalg.norm(V[:3]) <= eomg and np.linalg.norm(V[3:]) <= ev:
                 break
+            k = it % STAGNATION_WINDOW
+            if err > STAGNATION_ERROR and err > STAGNATION_RATIO * history[k]:
+                break  # stalled: no real progress for a while
+            history[k] = err
             total += 1
             Jb = adjoint(trans_inv(Tsb)) @ jacobian_space(S, theta)
             JtJ = Jb.T @ Jb

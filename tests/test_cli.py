@@ -33,7 +33,7 @@ def _train(tmp_path, env_id, algo, steps, *extra):
     [
         ("mr/Reach2R-v0", "sac", ()),
         ("mr/Reach2R-v0", "td3", ("--n-envs", "2")),
-        ("mr/TorqueTrack2R-v0", "ppo", ("--hp", "n_steps=128", "--hp", "batch_size=64")),
+        ("mr/TorqueTrack2R-v0", "ppo", ("--hp", "n_steps=128", "--hp", "batch_size=64", "--n-envs", "4")),
         ("mr/GoalReachUR5-v0", "sac", ()),  # HER
     ],
 )
