@@ -29,12 +29,15 @@ def main():
     venv = gym.make_vec("mr/ReachUR5-v0", num_envs=1024)
     venv.reset(seed=0)
     act = np.zeros((1024, 6), np.float32)
-    venv.step(act)
-    t0 = time.perf_counter()
-    for _ in range(50):
+    choices = venv.unwrapped.task.thread_choices.values()
+    while not all(c.calibrated for c in choices):  # each build compiled and timed once: the first choice made
         venv.step(act)
-    rate = 50 * 1024 / (time.perf_counter() - t0)
-    print(f"\nmr/ReachUR5-v0 as a native vector env of 1024 arms: {rate:,.0f} steps/s")
+    t0 = time.perf_counter()
+    for _ in range(100):
+        venv.step(act)
+    rate = 100 * 1024 / (time.perf_counter() - t0)
+    threads = venv.unwrapped.task.threads["physics"]
+    print(f"\nmr/ReachUR5-v0 as a native vector env of 1024 arms: {rate:,.0f} steps/s ({threads} thread(s))")
     print("Animations of each env: python -m mr_gym.envs.gifs (written to docs/gifs/)")
 
 

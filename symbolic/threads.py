@@ -116,6 +116,11 @@ class ThreadChoice:
         self._ran = 0.0  # seconds the kept build has run since the last measurement
         self._turn = 0
 
+    @property
+    def calibrated(self) -> bool:
+        """Whether every build has been compiled and timed once (the first choice is made)."""
+        return len(self.options) == 1 or not self._calibrating
+
     def __call__(self, *args):
         self.calls += 1
         if len(self.options) == 1:

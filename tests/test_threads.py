@@ -37,7 +37,9 @@ class FakeKernels:
 def test_calibrates_then_runs_the_fastest_build():
     fake = FakeKernels({1: 3.0, 2: 1.0, 4: 2.0})
     choice = fake.choice(window=3, span=0.0, first_gap=100.0)
+    assert not choice.calibrated
     outs = [choice(10) for _ in range(12)]  # 3 builds x (1 warm-up + 3 timed)
+    assert choice.calibrated
     assert fake.ran == [1] * 4 + [2] * 4 + [4] * 4
     assert outs[:4] == [11] * 4 and outs[4:8] == [12] * 4
     assert choice.threads == 2 and choice.cost == {1: 3.0, 2: 1.0, 4: 2.0}
