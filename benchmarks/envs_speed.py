@@ -18,7 +18,9 @@ except ImportError:
     from _timing import table
 
 
-def single_steps_per_s(env_id: str, steps: int = 30000, seed: int = 0) -> float:
+def single_steps_per_s(env_id: str, steps: int = 30000, seed: int = 0, policy=None) -> float:
+    """Steps per second of one env (random actions, best of 3), each step followed by ``policy(obs[None])`` if
+    given (a network's forward pass, as a rollout makes)."""
     env = gym.make(env_id)
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
@@ -29,7 +31,9 @@ def single_steps_per_s(env_id: str, steps: int = 30000, seed: int = 0) -> float:
     for _ in range(3):
         t0 = time.perf_counter()
         for i in range(steps // 3):
-            _, _, term, trunc, _ = env.step(acts[i % 1000])
+            obs, _, term, trunc, _ = env.step(acts[i % 1000])
+            if policy is not None:
+                policy(np.asarray(obs, np.float32)[None])
             if term or trunc:
                 env.reset()
         best = max(best, (steps // 3) / (time.perf_counter() - t0))

@@ -87,32 +87,13 @@ def vector_rate(env_id, num_envs, threads, seconds=1.5, policy=None) -> tuple[fl
     return rate, chosen
 
 
-def reacher_rate(policy=None, steps: int = 20000) -> float:
-    """MuJoCo's Reacher-v5 steps per second, one env (best of 3), each step followed by ``policy`` if given."""
-    if policy is None:
-        return single_steps_per_s("Reacher-v5", steps=steps)
-    env = gym.make("Reacher-v5")
-    obs, _ = env.reset(seed=0)
-    acts = np.random.default_rng(0).uniform(-1, 1, (1000, 2)).astype(np.float32)
-    best = 0.0
-    for _ in range(3):
-        t0 = time.perf_counter()
-        for i in range(steps // 3):
-            obs, _, term, trunc, _ = env.step(acts[i % 1000])
-            policy(obs[None].astype(np.float32))
-            if term or trunc:
-                obs, _ = env.reset()
-        best = max(best, (steps // 3) / (time.perf_counter() - t0))
-    return best
-
-
 def run(env_ids=("mr/Reach2R-v0", "mr/ReachUR5-v0"), batches=(64, 256, 1024, 4096)) -> tuple[str, dict]:
     cpus = usable_cpus()
     rows, ratios = [], {}
     policy = _policy()
     for cond in CONDITIONS:
         with Busy() if cond == "contended" else contextlib.nullcontext():
-            ref = reacher_rate(policy if cond == "torch" else None)
+            ref = single_steps_per_s("Reacher-v5", steps=20000, policy=policy if cond == "torch" else None)
             rows.append([cond, "MuJoCo Reacher-v5, `gymnasium.make`", 1, f"{ref:,.0f}", "", "", "1.0 (reference)"])
             for env_id in env_ids:
                 for num in batches:

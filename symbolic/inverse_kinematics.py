@@ -39,10 +39,13 @@ from .rigid_motions import (
     ROTATION_TOL,
     adjoint,
     checked_transform,
+    matrix_exp3,
+    matrix_exp6,
     matrix_log6,
     project_to_so3,
     se3_to_vec,
     trans_inv,
+    vec_to_se3,
     vec_to_so3,
 )
 from .threads import ThreadChoice, on_threads, thread_candidates, usable_cpus
@@ -310,18 +313,14 @@ def _chain_checked(Slist, M, joint_limits):
     if hit is not None:
         return hit
     S = NUMPY.mat(Slist, (6, None), "Slist")
-    Mc = checked_transform(NUMPY, M, "M")
+    Mc = _transforms(M, "M")[0]  # checked and projected onto SO(3) like T
     lo, hi, wrap = _limits(S, joint_limits)
-    Mc = _transforms(Mc, "M")[0]  # projected onto SO(3) like T
     chain = (np.ascontiguousarray(S), np.ascontiguousarray(Mc), lo, hi, wrap)
     if key is not None:
         if len(_CHAINS) > 64:
             _CHAINS.clear()
         _CHAINS[key] = chain
     return chain
-
-
-_NO_STARTS = np.empty((0, 0))
 
 
 def _ikin_one_fast(S, M, lo, hi, wrap, T, theta0, eomg, ev, max_iterations, restarts, damping, seed):
@@ -335,7 +334,7 @@ def _ikin_one_fast(S, M, lo, hi, wrap, T, theta0, eomg, ev, max_iterations, rest
     else:
         theta = np.array(theta0, dtype=float)
     out, defects = np.empty(5), np.empty(4)
-    starts = _NO_STARTS if n == 0 else np.empty((0, n))
+    starts = np.empty((0, n))
     Tc = T if T.flags.c_contiguous else np.ascontiguousarray(T)
     code = ik_single(S, M, Tc, theta, starts, lo, hi, wrap, eomg, ev, max_iterations, damping, ROTATION_TOL,
                      defects, out)  # fmt: skip
@@ -343,6 +342,8 @@ def _ikin_one_fast(S, M, lo, hi, wrap, T, theta0, eomg, ev, max_iterations, rest
         raise ValueError("theta0 contains NaN or infinite entries")
     if code:
         return None
+    # the restarts of one pose, in scalars: the same steps as _restart_failed without its array bookkeeping,
+    # which would cost a one-pose solve more than its iterations (this is the loop users call)
     if out[SUCCESS] < 1 and restarts:
         rng = rng or np.random.default_rng(seed)
         rows = rng.uniform(lo, hi, (restarts, n))
@@ -480,42 +481,50 @@ def _batch_kernel(n: int, B: int):
     return _CHOICES[key]
 
 
+def _solve(S, M, Ts, theta, starts, kernel_args, out):
+    """Every pose's attempts in the kernel (in place): one pose by :func:`ik_one`, a batch on its threads."""
+    if Ts.shape[0] == 1:
+        ik_one(S, M, Ts[0], theta[0], starts[0], *kernel_args, out[0])
+    else:
+        _batch_kernel(S.shape[1], Ts.shape[0])(S, M, Ts, theta, starts, *kernel_args, out)
+
+
+def _restart_failed(S, M, Ts, theta, out, restarts, rngs, seed, batched, kernel_args):
+    """The poses whose first attempt failed get their restart configurations (drawn only now, in the order
+    the NumPy loop draws them) and run on from them, in place; a pose that still fails keeps the better of its
+    first attempt and its restarts."""
+    failed = np.flatnonzero(out[:, SUCCESS] < 1)
+    if not failed.size or not restarts:
+        return
+    n = theta.shape[1]
+    lo, hi = kernel_args[:2]
+    if rngs is None:
+        rngs = _generators(seed, theta.shape[0], batched)
+    first_theta, first = theta[failed].copy(), out[failed].copy()
+    starts = np.stack([rngs[b].uniform(lo, hi, (restarts, n)) for b in failed])
+    theta_r = np.ascontiguousarray(starts[:, 0])
+    out_r = np.empty((failed.size, 5))
+    _solve(S, M, np.ascontiguousarray(Ts[failed]), theta_r, np.ascontiguousarray(starts[:, 1:]), kernel_args, out_r)
+    out_r[:, ITERATIONS] += first[:, ITERATIONS]
+    out_r[:, RESTARTS] += 1
+    worse = (out_r[:, SUCCESS] < 1) & (
+        np.hypot(first[:, ERR_OMEGA], first[:, ERR_V]) <= np.hypot(out_r[:, ERR_OMEGA], out_r[:, ERR_V])
+    )
+    theta_r[worse] = first_theta[worse]
+    out_r[worse, ERR_OMEGA] = first[worse, ERR_OMEGA]
+    out_r[worse, ERR_V] = first[worse, ERR_V]
+    theta[failed] = theta_r
+    out[failed] = out_r
+
+
 def _ikin_compiled(args, Ts, theta, restarts, rngs, seed, batched) -> IKResult:
-    """First attempts of every pose in the kernel; the poses that failed then get their restart configurations
-    (drawn only now, in the order the NumPy loop draws them) and run on from them."""
+    """First attempts of every pose in the kernel, then :func:`_restart_failed`."""
     S, M, eomg, ev, max_iterations, damping, lo, hi, wrap = args
     B, n = theta.shape
     out = np.empty((B, 5))
-    none = np.empty((B, 0, n))
     kernel_args = (lo, hi, wrap, eomg, ev, max_iterations, damping)
-    if B == 1:
-        ik_one(S, M, Ts[0], theta[0], none[0], *kernel_args, out[0])
-    else:
-        _batch_kernel(n, B)(S, M, Ts, theta, none, *kernel_args, out)
-    failed = np.flatnonzero(out[:, SUCCESS] < 1)
-    if failed.size and restarts:
-        if rngs is None:
-            rngs = _generators(seed, B, batched)
-        first = theta[failed].copy(), out[failed].copy()
-        starts = np.stack([rngs[b].uniform(lo, hi, (restarts, n)) for b in failed])
-        theta_r = np.ascontiguousarray(starts[:, 0])
-        out_r = np.empty((failed.size, 5))
-        rest = np.ascontiguousarray(starts[:, 1:])
-        if failed.size == 1:
-            ik_one(S, M, Ts[failed[0]], theta_r[0], rest[0], *kernel_args, out_r[0])
-        else:
-            _batch_kernel(n, failed.size)(S, M, np.ascontiguousarray(Ts[failed]), theta_r, rest, *kernel_args, out_r)
-        out_r[:, ITERATIONS] += first[1][:, ITERATIONS]
-        out_r[:, RESTARTS] += 1
-        # a pose that still failed keeps the better of its first attempt and the restarts
-        worse = (out_r[:, SUCCESS] < 1) & (
-            np.hypot(first[1][:, ERR_OMEGA], first[1][:, ERR_V]) <= np.hypot(out_r[:, ERR_OMEGA], out_r[:, ERR_V])
-        )
-        theta_r[worse] = first[0][worse]
-        out_r[worse, ERR_OMEGA] = first[1][worse, ERR_OMEGA]
-        out_r[worse, ERR_V] = first[1][worse, ERR_V]
-        theta[failed] = theta_r
-        out[failed] = out_r
+    _solve(S, M, Ts, theta, np.empty((B, 0, n)), kernel_args, out)
+    _restart_failed(S, M, Ts, theta, out, restarts, rngs, seed, batched, kernel_args)
     return _result(theta, out[:, SUCCESS] > 0, out[:, ITERATIONS], out[:, RESTARTS], out[:, ERR_OMEGA], out[:, ERR_V])
 
 
@@ -540,9 +549,8 @@ def _unit(v):
 
 
 def _rot(axis, angle):
-    """Rodrigues' formula (ch 3, eq 3.51) for a unit axis."""
-    W = vec_to_so3(axis)
-    return np.eye(3) + math.sin(angle) * W + (1 - math.cos(angle)) * (W @ W)
+    """The rotation by ``angle`` about the unit ``axis``: Rodrigues' formula (ch 3, eq 3.51), ``matrix_exp3``."""
+    return matrix_exp3(vec_to_so3(axis * angle))
 
 
 def _signed_angle(a, b, axis):
@@ -671,6 +679,4 @@ def analytic_ik(robot, T, *, tol: float = 1e-9) -> ClosedFormIK:
 
 def _exp_screw(S_col, theta):
     """``e^{[S] theta}`` of one screw column (ch 3, Proposition 3.25)."""
-    from .rigid_motions import matrix_exp6, vec_to_se3
-
     return matrix_exp6(vec_to_se3(S_col * theta))
