@@ -1,5 +1,6 @@
 """Inverse kinematics on random reachable poses from uniformly random initial guesses, UR5 and Panda:
 mr-gym's compiled ``ikin`` (one pose a call, and the whole batch in one call), its NumPy reference loop,
+the UR5's compiled closed form ``analytic_ik`` (every branch; solved when each one is within the tolerance),
 the Robotics Toolbox's C++ ``ik_LM`` and the Modern Robotics library's ``IKinBody``, on the same targets in
 the same run. Every solver's answer is checked the same way: the pose error twist of the forward
 kinematics, ``|omega_b| <= 1e-7`` and ``|v_b| <= 1e-7``.
@@ -67,7 +68,7 @@ def _timed(solve, poses, guesses):
 
 
 def arm(robot, targets, seed, limits: bool) -> tuple[list, dict]:
-    poses, guesses, lim = _problems(robot, targets, seed)
+    poses, guesses, _ = _problems(robot, targets, seed)
     jl = robot.q_limits if limits else None
     rows, measured = [], {}
 
@@ -81,7 +82,8 @@ def arm(robot, targets, seed, limits: bool) -> tuple[list, dict]:
     row("mr-gym `ikin`, compiled", times, solved, f"{np.median([r.iterations for r in res]):.0f}")
     measured["solved"], measured["median_us"] = float(np.mean(solved)), float(np.median(times) * 1e6)
     if limits:
-        measured["within_limits"] = bool(all(np.all((r.theta >= lim[:, 0]) & (r.theta <= lim[:, 1])) for r in res))
+        lo, hi = robot.q_limits[:, 0], robot.q_limits[:, 1]  # the arm's own (the Panda's joint 6 goes past pi)
+        measured["within_limits"] = bool(all(np.all((r.theta >= lo) & (r.theta <= hi)) for r in res))
     t0 = time.perf_counter()
     batch = S.ikin(robot.Slist, robot.M, poses, guesses, seed=seed, joint_limits=jl)
     per = (time.perf_counter() - t0) / targets
@@ -112,6 +114,18 @@ def arm(robot, targets, seed, limits: bool) -> tuple[list, dict]:
         row("Robotics Toolbox `ik_LM` (C++, 30 iterations x 100 searches, tol 1e-10)", times, solved)
         measured["rtb_solved"], measured["rtb_median_us"] = float(np.mean(solved)), float(np.median(times) * 1e6)
     if robot.name == "ur5":
+        S.analytic_ik(robot, poses[0])
+        times, res = _timed(lambda i, T, g: S.analytic_ik(robot, T), poses, guesses)
+        every = [
+            len(r) > 0 and all(_solved(robot, th, T) for th in r.solutions) for r, T in zip(res, poses, strict=True)
+        ]
+        rows.append([f"{robot.name}: mr-gym `analytic_ik`, compiled closed form (every branch a pose: "
+                     f"{np.mean([len(r) for r in res]):.1f} on average)", f"{100 * np.mean(every):.1f} %", "—",
+                     f"{np.median(times) * 1e6:,.0f} µs", f"{np.mean(times) * 1e6:,.0f} µs"])  # fmt: skip
+        measured["analytic_solved"], measured["analytic_median_us"] = (
+            float(np.mean(every)),
+            float(np.median(times) * 1e6),
+        )
         Blist = mr.Adjoint(mr.TransInv(robot.M)) @ robot.Slist
         times, res = _timed(lambda i, T, g: mr.IKinBody(Blist, robot.M, T, g, 1e-3, 1e-3), poses[:few], guesses[:few])
         solved = [ok and _solved(robot, th, T) for (th, ok), T in zip(res, poses[:few], strict=True)]

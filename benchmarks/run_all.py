@@ -54,6 +54,13 @@ def targets(dyn: dict, env: dict, base: list[dict], iks: dict, scale: dict, thre
         ("UR5 IK, median time a solve", "<= 50 µs", iks["ur5"]["median_us"], "{:.0f} µs"),
         ("Panda IK solved within 1e-7, within its joint limits", ">= 99.9 %", 100 * iks["panda"]["solved"], "{:.1f} %"),
         ("Panda IK, median time a solve", "<= 50 µs", iks["panda"]["median_us"], "{:.0f} µs"),
+        ("UR5 closed form: every branch solves its pose", ">= 100 %", 100 * iks["ur5"]["analytic_solved"], "{:.1f} %"),
+        (
+            "UR5 closed form, median time a pose (all branches)",
+            "<= 50 µs",
+            iks["ur5"]["analytic_median_us"],
+            "{:.0f} µs",
+        ),
         ("model-based baselines, worst env", ">= 99 %", 100 * worst, "{:.0f} %"),
     ]
     # the env's thread choice against one thread, in every condition and batch (the worst of them)

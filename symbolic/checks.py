@@ -16,6 +16,8 @@ LARGEST = 1e12
 
 def check_number(name: str, value, *, positive: bool = False, allow_none: bool = False, most: float = LARGEST):
     """``value`` as a float if it is a finite number ``>= 0`` (``> 0`` with ``positive``) and at most ``most``."""
+    if type(value) is float and (value > 0.0 if positive else value >= 0.0) and value <= most:
+        return value  # the common case, at once (NaN and inf fail these comparisons and go on to the message)
     if value is None and allow_none:
         return None
     ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))

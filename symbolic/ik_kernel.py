@@ -7,8 +7,9 @@ exact at theta = pi (ch 3, the sheet's eq 0.1), each step ``(J_b^T J_b + lambda 
 with ``lambda`` lowered after a step that reduces ``|V_b|`` and raised after one that does not, angles
 wrapped or clipped to the joint limits (a joint at a limit whose step points out of it is held there and
 the step solved for the others: box-constrained LM by its active set), restarts from given random
-configurations. No Python runs per
-iteration; one solve is a few microseconds an iteration. :func:`ik_batch` solves many poses at once,
+configurations drawn inside the kernel by NumPy's own generator (:func:`pcg64_double`: PCG64, the bit
+generator of ``np.random.default_rng``, the same numbers in the same order). No Python runs per
+iteration or per restart; one solve is a couple of microseconds an iteration. :func:`ik_batch` solves many poses at once,
 each in the same arithmetic as alone (split across threads for large batches).
 
 The kernels take any screw list ``S`` (6, n) and home ``M``: they serve every arm, with no code
@@ -24,7 +25,10 @@ import numba
 import numpy as np
 from numba import njit
 
-__all__ = ["ik_batch", "ik_one", "ik_single", "log6_into", "poe_fk_jacobian", "transform_defects"]
+__all__ = [
+    "defects_one", "exp6_into", "ik_batch", "ik_one", "ik_single", "log6_into", "mul4", "pcg64_double", "pcg64_seed",
+    "poe_fk_jacobian", "seed_sequence_words", "transform_defects",
+]  # fmt: skip
 
 #: the damping schedule, shared with the NumPy reference loop: an accepted step divides lambda by LAMBDA_DOWN
 #: (not below LAMBDA_MIN), a rejected one multiplies it by LAMBDA_UP; past LAMBDA_STALL the attempt has stalled
@@ -32,14 +36,129 @@ LAMBDA_DOWN, LAMBDA_UP, LAMBDA_MIN, LAMBDA_STALL = 3.0, 8.0, 1e-12, 1e6
 #: an attempt has stalled too when its error |V_b|, still above STAGNATION_ERROR, has not fallen below
 #: STAGNATION_RATIO of what it was STAGNATION_WINDOW iterations before (crawling along a joint limit or
 #: into a local minimum: a restart is cheaper); shared with the NumPy reference loop
-STAGNATION_WINDOW, STAGNATION_RATIO, STAGNATION_ERROR = 6, 0.5, 1e-3
+STAGNATION_WINDOW, STAGNATION_RATIO, STAGNATION_ERROR = 4, 0.5, 1e-3
 
 #: ``out`` columns of the kernels: success, iterations (all attempts), restarts used, |omega_b|, |v_b|
 SUCCESS, ITERATIONS, RESTARTS, ERR_OMEGA, ERR_V = range(5)
 
 
+# --------------------------------------------------------------------------- NumPy's generator, in the kernel
+# The restarts' configurations come from the same stream as ``np.random.default_rng(seed).uniform(lo, hi)``:
+# NumPy's SeedSequence (O'Neill's seed_seq_fe: a pool of four 32-bit words mixed from the seed's words) seeds
+# PCG64 (PCG XSL RR 128/64), both written out here and tested equal number for number. The stream is seeded
+# and drawn only when an attempt fails: no Python per solve beyond splitting the seed into words, none per
+# restart. A PCG64 state is uint64[4]: (state high, state low, increment high, increment low), 128-bit
+# arithmetic in 64-bit halves; a state whose increment is even (PCG's is odd) is not seeded yet.
+_U = np.uint64
+_MULT_HI, _MULT_LO = _U(2549297995355413924), _U(4865540595714422341)  # PCG_DEFAULT_MULTIPLIER_128
+_M32, _ONE, _ZERO = _U(0xFFFFFFFF), _U(1), _U(0)
+_S11, _S32, _S58, _S63, _S64 = _U(11), _U(32), _U(58), _U(63), _U(64)
+
+
+_INIT_A, _MULT_A, _INIT_B, _MULT_B = _U(0x43B0D7E5), _U(0x931E8875), _U(0x8B51F9DD), _U(0x58F38DED)
+_MIX_L, _MIX_R, _S16 = _U(0xCA01F9DD), _U(0x4973F715), _U(16)
+
+
 @njit(cache=True, nogil=True)
-def _exp6_into(S, j, t, E):
+def _hashmix(v, h):
+    """SeedSequence's ``hashmix`` (32-bit words held in uint64: numba widens narrow integers); ``h`` (1,)
+    the running hash constant, advanced."""
+    v = (v ^ h[0]) & _M32
+    h[0] = (h[0] * _MULT_A) & _M32
+    v = (v * h[0]) & _M32
+    return v ^ (v >> _S16)
+
+
+@njit(cache=True, nogil=True)
+def _mix(x, y):
+    r = (_MIX_L * x - _MIX_R * y) & _M32
+    return r ^ (r >> _S16)
+
+
+@njit(cache=True, nogil=True)
+def seed_sequence_words(entropy, out):
+    """``out`` (uint64[4]) = ``SeedSequence(...).generate_state(4, np.uint64)`` from the sequence's assembled
+    entropy (its seed's 32-bit words, least significant first; padded to four and followed by the spawn
+    key's words for a spawned child): the pool mixed, then drawn through the second hash."""
+    pool = np.zeros(4, np.uint64)
+    h = np.full(1, _INIT_A)
+    n = entropy.shape[0]
+    for i in range(4):
+        pool[i] = _hashmix(_U(entropy[i]) if i < n else _ZERO, h)
+    for i_src in range(4):
+        for i_dst in range(4):
+            if i_src != i_dst:
+                pool[i_dst] = _mix(pool[i_dst], _hashmix(pool[i_src], h))
+    for i_src in range(4, n):
+        for i_dst in range(4):
+            pool[i_dst] = _mix(pool[i_dst], _hashmix(_U(entropy[i_src]), h))
+    hb = _INIT_B
+    for i in range(4):
+        pair = _ZERO
+        for half in range(2):
+            v = (pool[(2 * i + half) % 4] ^ hb) & _M32
+            hb = (hb * _MULT_B) & _M32
+            v = (v * hb) & _M32
+            pair |= (v ^ (v >> _S16)) << (_S32 * _U(half))
+        out[i] = pair
+
+
+@njit(cache=True, nogil=True)
+def _mulhi64(a, b):
+    """The high 64 bits of the 128-bit product ``a b``."""
+    a0, a1, b0, b1 = a & _M32, a >> _S32, b & _M32, b >> _S32
+    p0, p1, p2, p3 = a0 * b0, a0 * b1, a1 * b0, a1 * b1
+    return p3 + (p1 >> _S32) + (p2 >> _S32) + (((p0 >> _S32) + (p1 & _M32) + (p2 & _M32)) >> _S32)
+
+
+@njit(cache=True, nogil=True)
+def _pcg64_step(st):
+    """``state = state * MULT + inc`` (mod 2^128)."""
+    hi = _mulhi64(st[1], _MULT_LO) + st[0] * _MULT_LO + st[1] * _MULT_HI
+    lo = st[1] * _MULT_LO
+    lo2 = lo + st[3]
+    st[0] = hi + st[2] + (_ONE if lo2 < lo else _ZERO)
+    st[1] = lo2
+
+
+@njit(cache=True, nogil=True)
+def pcg64_seed(words, st):
+    """``st`` = the PCG64 state NumPy seeds from ``words = SeedSequence(seed).generate_state(4, np.uint64)``
+    (``pcg64_set_seed``: initstate ``words[0:2]``, sequence ``words[2:4]``, high word first)."""
+    st[2] = (words[2] << _ONE) | (words[3] >> _S63)
+    st[3] = (words[3] << _ONE) | _ONE
+    st[0], st[1] = _ZERO, _ZERO
+    _pcg64_step(st)
+    lo = st[1] + words[1]
+    st[0] = st[0] + words[0] + (_ONE if lo < st[1] else _ZERO)
+    st[1] = lo
+    _pcg64_step(st)
+
+
+@njit(cache=True, nogil=True)
+def pcg64_double(st):
+    """The next double in [0, 1) of the stream, as ``Generator.random()``: 53 bits of the XSL RR output."""
+    _pcg64_step(st)
+    x = st[0] ^ st[1]
+    rot = st[0] >> _S58
+    r = (x >> rot) | (x << ((_S64 - rot) & _S63))
+    return np.float64(r >> _S11) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True, nogil=True)
+def _draw(theta, lo, hi, st, entropy):
+    """``theta = lo + (hi - lo) * U[0, 1)``, joint by joint: ``Generator.uniform(lo, hi)``'s numbers; the
+    stream ``st`` seeded from ``entropy`` first if it is not yet."""
+    if (st[3] & _ONE) == _ZERO:
+        words = np.empty(4, np.uint64)
+        seed_sequence_words(entropy, words)
+        pcg64_seed(words, st)
+    for j in range(theta.shape[0]):
+        theta[j] = lo[j] + (hi[j] - lo[j]) * pcg64_double(st)
+
+
+@njit(cache=True, nogil=True)
+def exp6_into(S, j, t, E):
     """``E = e^{[S_j] t}`` (ch 3, Proposition 3.25), the screw normalised as ``matrix_exp6`` does."""
     w0, w1, w2 = S[0, j] * t, S[1, j] * t, S[2, j] * t
     v0, v1, v2 = S[3, j] * t, S[4, j] * t, S[5, j] * t
@@ -68,7 +187,7 @@ def _exp6_into(S, j, t, E):
 
 
 @njit(cache=True, nogil=True)
-def _mul4(A, B, out):
+def mul4(A, B, out):
     """``out = A B`` for transforms (the last rows ``0 0 0 1``)."""
     for a in range(3):
         for b in range(4):
@@ -104,10 +223,10 @@ def poe_fk_jacobian(S, M, theta, T, Js, work):
             P[a, b] = 1.0 if a == b else 0.0
     for j in range(n):
         _adjoint_times(P, S[:, j], Js, j)
-        _exp6_into(S, j, theta[j], E)
-        _mul4(P, E, tmp)
+        exp6_into(S, j, theta[j], E)
+        mul4(P, E, tmp)
         P[:, :] = tmp
-    _mul4(P, M, T)
+    mul4(P, M, T)
 
 
 @njit(cache=True, nogil=True)
@@ -169,8 +288,8 @@ def _body_error(S, M, theta, Tsd, V, T, Js, work, Terr):
 
 @njit(cache=True, nogil=True)
 def _solve_spd(A, lam, g, L, x):
-    """``x = (A + lam I)^{-1} g`` by Cholesky (``A + lam I`` is symmetric positive definite for ``lam > 0``),
-    ``L`` the work matrix."""
+    """``x = (A + lam I)^{-1} g`` by Cholesky (``A + lam I`` is symmetric positive definite for ``lam > 0``;
+    only its lower triangle is read), ``L`` the work matrix."""
     n = A.shape[0]
     for i in range(n):
         for j in range(i + 1):
@@ -215,11 +334,12 @@ def _legal(theta, lo, hi, wrap):
 
 
 @njit(cache=True, nogil=True)
-def ik_one(S, M, Tsd, theta, starts, lo, hi, wrap, eomg, ev, max_iterations, damping, out):
-    """Solve one pose; ``theta`` (n,) holds the first guess (already legal) and is overwritten by the answer.
-    ``starts`` (restarts, n) are the configurations of the restarts. ``out`` gets :data:`SUCCESS` ..."""
+def ik_one(S, M, Tsd, theta, restarts, rng, entropy, draw_first, lo, hi, wrap, eomg, ev, max_iterations, damping, out):
+    """Solve one pose; ``theta`` (n,) holds the first guess (already legal; drawn from ``rng`` instead when
+    ``draw_first``) and is overwritten by the answer. Each of up to ``restarts`` restarts starts from a
+    configuration drawn from ``rng`` (a PCG64 state, advanced; seeded from ``entropy`` at its first draw
+    if it is not yet). ``out`` gets :data:`SUCCESS` ..."""
     n = S.shape[1]
-    restarts = starts.shape[0]
     V, Vc = np.empty(6), np.empty(6)
     T, Tc, Terr = np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4))
     Js, Jb = np.empty((6, n)), np.empty((6, n))
@@ -234,8 +354,8 @@ def ik_one(S, M, Tsd, theta, starts, lo, hi, wrap, eomg, ev, max_iterations, dam
     best_err, best_wo, best_wv = np.inf, 0.0, 0.0
     total = 0
     for attempt in range(restarts + 1):
-        if attempt:
-            theta[:] = starts[attempt - 1]
+        if attempt or draw_first:
+            _draw(theta, lo, hi, rng, entropy)
         err = _body_error(S, M, theta, Tsd, V, T, Js, work, Terr)
         lam = damping
         history[:] = np.inf
@@ -260,7 +380,7 @@ def ik_one(S, M, Tsd, theta, starts, lo, hi, wrap, eomg, ev, max_iterations, dam
                 for r in range(6):
                     x += Jb[r, a] * V[r]
                 g[a] = x
-                for b in range(n):
+                for b in range(a + 1):  # the lower triangle: all the Cholesky solve reads
                     x = 0.0
                     for r in range(6):
                         x += Jb[r, a] * Jb[r, b]
@@ -270,7 +390,7 @@ def ik_one(S, M, Tsd, theta, starts, lo, hi, wrap, eomg, ev, max_iterations, dam
                 if _fix_at_limits(theta, step, lo, hi, wrap, fixed):  # joints pushed past a limit stay there
                     for a in range(n):
                         g2[a] = 0.0 if fixed[a] else g[a]
-                        for b in range(n):
+                        for b in range(a + 1):
                             K[a, b] = (1.0 - lam if a == b else 0.0) if (fixed[a] or fixed[b]) else A[a, b]
                     _solve_spd(K, lam, g2, L, step)
                 for j in range(n):
@@ -303,7 +423,7 @@ def ik_one(S, M, Tsd, theta, starts, lo, hi, wrap, eomg, ev, max_iterations, dam
 
 
 @njit(cache=True, nogil=True)
-def _defects_one(T, d, tol):
+def defects_one(T, d, tol):
     """``d = (finite?, last row, |R^T R - I|_F, det R)`` of one transform; whether it passes ``tol`` exactly
     (within 1e-12 of SO(3): no projection needed)."""
     finite = True
@@ -324,30 +444,36 @@ def _defects_one(T, d, tol):
 
 
 @njit(cache=True, nogil=True)
-def ik_single(S, M, Tsd, theta, starts, lo, hi, wrap, eomg, ev, max_iterations, damping, tol, defects, out):
+def ik_single(S, M, Tsd, theta, restarts, rng, entropy, draw_first, lo, hi, wrap, eomg, ev, max_iterations, damping, tol,
+              defects, out):  # fmt: skip
     """One pose from the user: ``Tsd`` checked first (``defects``; 1, nothing solved, if it is not a
     transform within ``tol`` or needs projecting onto SO(3): the caller decides), ``theta`` (2 if it is not
-    finite) made legal (wrapped, clipped), then :func:`ik_one`; 0."""
-    if not _defects_one(Tsd, defects, tol):
+    finite; unless it is to be drawn) made legal (wrapped, clipped), then :func:`ik_one`; 0."""
+    if not defects_one(Tsd, defects, tol):
         return 1
-    for j in range(theta.shape[0]):
-        if not math.isfinite(theta[j]):
-            return 2
-    _legal(theta, lo, hi, wrap)
-    ik_one(S, M, Tsd, theta, starts, lo, hi, wrap, eomg, ev, max_iterations, damping, out)
+    if not draw_first:
+        for j in range(theta.shape[0]):
+            if not math.isfinite(theta[j]):
+                return 2
+        _legal(theta, lo, hi, wrap)
+    ik_one(S, M, Tsd, theta, restarts, rng, entropy, draw_first, lo, hi, wrap, eomg, ev, max_iterations, damping,
+           out)  # fmt: skip
     return 0
 
 
 def _batch(parallel: bool):
     @njit(cache=True, nogil=True, parallel=parallel)
-    def batch(S, M, Tsd, theta, starts, lo, hi, wrap, eomg, ev, max_iterations, damping, out):
+    def batch(S, M, Tsd, theta, restarts, rng, entropy, draw_first, lo, hi, wrap, eomg, ev, max_iterations, damping,
+              out):  # fmt: skip
         for b in numba.prange(Tsd.shape[0]):
-            ik_one(S, M, Tsd[b], theta[b], starts[b], lo, hi, wrap, eomg, ev, max_iterations, damping, out[b])
+            ik_one(S, M, Tsd[b], theta[b], restarts, rng[b], entropy[b], draw_first, lo, hi, wrap, eomg, ev, max_iterations,
+                   damping, out[b])  # fmt: skip
 
     return batch
 
 
-#: ``ik_batch[parallel]``: every pose of a batch, each exactly as :func:`ik_one` alone
+#: ``ik_batch[parallel]``: every pose of a batch (``rng`` (B, 4), ``entropy`` (B, k): a stream each), each exactly as
+#: :func:`ik_one` alone
 ik_batch = {False: _batch(False), True: _batch(True)}
 
 
@@ -356,4 +482,4 @@ def transform_defects(T, out):
     """For each ``T[b]`` (B, 4, 4): ``out[b] = (finite?, max |last row - (0 0 0 1)|, |R^T R - I|_F, det R)``,
     the numbers :func:`~mr_gym.symbolic.rigid_motions.checked_transform` judges, without its Python cost."""
     for b in range(T.shape[0]):
-        _defects_one(T[b], out[b], 0.0)
+        defects_one(T[b], out[b], 0.0)

@@ -16,6 +16,16 @@ import numpy as np
 
 from ._backend import NUMPY, backend_of
 from .checks import check_count, check_number
+from .closed_form_kernel import (
+    BEYOND_THE_LINKS,
+    ELBOW,
+    FAR_FROM_AXIS_1,
+    GEOMETRY_ROWS,
+    SHOULDER,
+    WRIST,
+    ur_closed_form,
+    ur_closed_form_checked,
+)
 from .ik_kernel import (
     ERR_OMEGA,
     ERR_V,
@@ -32,6 +42,8 @@ from .ik_kernel import (
     ik_batch,
     ik_one,
     ik_single,
+    pcg64_seed,
+    seed_sequence_words,
     transform_defects,
 )
 from .kinematics import fkin_body, fkin_space, jacobian_body, jacobian_space
@@ -39,14 +51,10 @@ from .rigid_motions import (
     ROTATION_TOL,
     adjoint,
     checked_transform,
-    matrix_exp3,
-    matrix_exp6,
     matrix_log6,
     project_to_so3,
     se3_to_vec,
     trans_inv,
-    vec_to_se3,
-    vec_to_so3,
 )
 from .threads import ThreadChoice, on_threads, thread_candidates, usable_cpus
 
@@ -255,7 +263,7 @@ def ikin(
     clipped to ``joint_limits`` (an ``(n, 2)`` array of ``[low, high]``); a joint at a limit whose step
     points out of it is held there and the step solved for the others (the active set of box-constrained
     least squares). When an
-    attempt stalls (``lambda`` past 1e6, or the error not halved in 6 iterations while above 1e-3) it restarts from a uniformly random configuration (drawn from
+    attempt stalls (``lambda`` past 1e6, or the error not halved in 4 iterations while above 1e-3) it restarts from a uniformly random configuration (drawn from
     ``np.random.default_rng(seed)``, in order). ``theta0=None`` starts from a random configuration too.
 
     ``T`` of shape ``(B, 4, 4)`` (and ``theta0`` ``(B, n)`` or ``None``) solves a batch in one call, pose ``b``
@@ -281,17 +289,16 @@ def ikin(
     B = Ts.shape[0]
     if theta0 is not None:
         theta0 = NUMPY.mat(theta0, (B, n) if batched else (n,), "theta0").reshape(B, n)
-    rngs = _generators(seed, B, batched) if (theta0 is None or not compiled) else None
-    theta = np.empty((B, n))
-    for b in range(B):
-        theta[b] = _legal(theta0[b], lo, hi, wrap) if theta0 is not None else rngs[b].uniform(lo, hi)
     args = (S, M, eomg, ev, max_iterations, damping, lo, hi, wrap)
     if not compiled:
-        outs = [_ikin_numpy(*args, Ts[b], theta[b], restarts, rngs[b]) for b in range(B)]
+        rngs = _generators(seed, B, batched)
+        firsts = [_legal(t, lo, hi, wrap) for t in theta0] if theta0 is not None else [r.uniform(lo, hi) for r in rngs]
+        outs = [_ikin_numpy(*args, Ts[b], firsts[b], restarts, rngs[b]) for b in range(B)]
         cols = list(zip(*outs, strict=True))
         out = _result(np.array(cols[0]), *(np.array(c) for c in cols[1:]))
     else:
-        out = _ikin_compiled(args, Ts, theta, restarts, rngs, seed, batched)
+        theta = np.empty((B, n)) if theta0 is None else np.array([_legal(t, lo, hi, wrap) for t in theta0])
+        out = _ikin_compiled(args, Ts, theta, restarts, seed, batched, draw_first=theta0 is None)
     if batched:
         return out
     return IKResult(out.theta[0], bool(out.success[0]), int(out.iterations[0]), int(out.restarts[0]),
@@ -324,38 +331,82 @@ def _chain_checked(Slist, M, joint_limits):
 
 
 def _ikin_one_fast(S, M, lo, hi, wrap, T, theta0, eomg, ev, max_iterations, restarts, damping, seed):
-    """One pose, the common case in one kernel call: ``T`` an exact transform, ``theta0`` given (or drawn).
-    ``None`` when ``T`` needs checking or projecting (the general path does it)."""
+    """One pose, the common case in one kernel call (first attempt and restarts): ``T`` an exact transform,
+    ``theta0`` given (or drawn). ``None`` when ``T`` needs checking or projecting (the general path does it)."""
     n = S.shape[1]
-    rng = None
-    if theta0 is None:
-        rng = np.random.default_rng(seed)
-        theta = rng.uniform(lo, hi)
-    else:
-        theta = np.array(theta0, dtype=float)
+    theta = np.empty(n) if theta0 is None else np.array(theta0, dtype=float)
     out, defects = np.empty(5), np.empty(4)
-    starts = np.empty((0, n))
     Tc = T if T.flags.c_contiguous else np.ascontiguousarray(T)
-    code = ik_single(S, M, Tc, theta, starts, lo, hi, wrap, eomg, ev, max_iterations, damping, ROTATION_TOL,
-                     defects, out)  # fmt: skip
+    state, entropy, generator = _stream(seed) if (restarts or theta0 is None) else (_UNSEEDED, _NO_WORDS, None)
+    code = ik_single(S, M, Tc, theta, restarts, state, entropy, theta0 is None, lo, hi, wrap, eomg, ev,
+                     max_iterations, damping, ROTATION_TOL, defects, out)  # fmt: skip
     if code == 2:
         raise ValueError("theta0 contains NaN or infinite entries")
     if code:
         return None
-    # the restarts of one pose, in scalars: the same steps as _restart_failed without its array bookkeeping,
-    # which would cost a one-pose solve more than its iterations (this is the loop users call)
-    if out[SUCCESS] < 1 and restarts:
-        rng = rng or np.random.default_rng(seed)
-        rows = rng.uniform(lo, hi, (restarts, n))
-        first_theta, first = theta.copy(), out.copy()
-        theta = np.ascontiguousarray(rows[0])
-        ik_one(S, M, Tc, theta, np.ascontiguousarray(rows[1:]), lo, hi, wrap, eomg, ev, max_iterations, damping, out)
-        out[ITERATIONS] += first[ITERATIONS]
-        out[RESTARTS] += 1
-        if out[SUCCESS] < 1 and math.hypot(first[ERR_OMEGA], first[ERR_V]) <= math.hypot(out[ERR_OMEGA], out[ERR_V]):
-            theta, out[ERR_OMEGA], out[ERR_V] = first_theta, first[ERR_OMEGA], first[ERR_V]
+    _advance(generator, state)
     return IKResult(theta, bool(out[SUCCESS]), int(out[ITERATIONS]), int(out[RESTARTS]), float(out[ERR_OMEGA]),
                     float(out[ERR_V]))  # fmt: skip
+
+
+#: a stream not seeded yet (the kernel seeds it from the entropy words at its first draw), and no words
+_UNSEEDED, _NO_WORDS = np.zeros(4, np.uint64), np.zeros(0, np.uint64)
+
+
+def _words(x) -> list:
+    """A non-negative integer's 32-bit words, least significant first (SeedSequence's coercion)."""
+    x, out = int(x), []
+    while True:
+        out.append(x & 0xFFFFFFFF)
+        x >>= 32
+        if not x:
+            return out
+
+
+def _entropy_words(seq: np.random.SeedSequence):
+    """The assembled entropy of ``seq`` as the kernel's words (uint64, each < 2^32), as SeedSequence mixes it:
+    its entropy's words, padded to the pool when a spawn key follows, then the spawn key's words; ``None``
+    when it is not the plain kind the kernel mixes (another pool size, an entropy array)."""
+    ent = seq.entropy
+    if seq.pool_size != 4 or not (isinstance(ent, int) or (isinstance(ent, (list, tuple)) and
+                                                            all(isinstance(e, int) for e in ent))):  # fmt: skip
+        return None
+    run = [w for e in (ent if isinstance(ent, (list, tuple)) else [ent]) for w in _words(e)]
+    spawn = [w for k in seq.spawn_key for w in _words(k)]
+    if spawn and len(run) < 4:
+        run += [0] * (4 - len(run))
+    return np.array(run + spawn, np.uint64)
+
+
+def _stream(seed):
+    """The kernel's stream of ``np.random.default_rng(seed)``: a PCG64 state (uint64[4]), the entropy words
+    it is seeded from at its first draw, and the Generator to advance afterwards when ``seed`` is one (its
+    PCG64 state read, used and written back: the draws are its own; another bit generator seeds a fresh
+    stream from four of its words). A plain integer seed costs no SeedSequence object."""
+    if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and seed >= 0:
+        return np.zeros(4, np.uint64), np.array(_words(seed), np.uint64), None
+    if isinstance(seed, np.random.Generator):
+        bitgen = seed.bit_generator
+        if isinstance(bitgen, np.random.PCG64):
+            st, mask = bitgen.state["state"], (1 << 64) - 1
+            state = np.array([st["state"] >> 64, st["state"] & mask, st["inc"] >> 64, st["inc"] & mask], np.uint64)
+            return state, _NO_WORDS, seed
+        seed = np.random.SeedSequence(seed.integers(0, 2**63, 4).tolist())
+    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)  # checks the seed
+    words = _entropy_words(seq)
+    if words is not None:
+        return np.zeros(4, np.uint64), words, None
+    state = np.empty(4, np.uint64)  # seeded here, as NumPy does
+    pcg64_seed(seq.generate_state(4, np.uint64), state)
+    return state, _NO_WORDS, None
+
+
+def _advance(generator, state):
+    """Write a used stream's state back into the Generator it was read from (``None``: nothing to do)."""
+    if generator is not None:
+        st = dict(generator.bit_generator.state)
+        st["state"] = {"state": int(state[0]) << 64 | int(state[1]), "inc": int(state[2]) << 64 | int(state[3])}
+        generator.bit_generator.state = st
 
 
 def _result(theta, success, iterations, restarts, wo, wv) -> IKResult:
@@ -409,10 +460,15 @@ def _generators(seed, B, batched):
     ``b``-th child (a Generator as ``seed`` is used as it is for a single pose)."""
     if not batched:
         return [np.random.default_rng(seed)]
+    return [np.random.default_rng(child) for child in _children(seed, B)]
+
+
+def _children(seed, B):
+    """``SeedSequence(seed).spawn(B)``: the seeds of a batch's poses (a Generator's own SeedSequence)."""
     if isinstance(seed, np.random.Generator):
         seed = seed.bit_generator.seed_seq if hasattr(seed.bit_generator, "seed_seq") else None
     seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    return [np.random.default_rng(child) for child in seq.spawn(B)]
+    return seq.spawn(B)
 
 
 def _ikin_numpy(S, M, eomg, ev, max_iterations, damping, lo, hi, wrap, T, theta, restarts, rng):
@@ -481,50 +537,37 @@ def _batch_kernel(n: int, B: int):
     return _CHOICES[key]
 
 
-def _solve(S, M, Ts, theta, starts, kernel_args, out):
+def _streams(seed, B, batched):
+    """The kernel's streams for a call, as :func:`_stream`'s but (B, 4) states and (B, k) words: one pose's,
+    or ``SeedSequence(seed)``'s children (as :func:`_generators`) for a batch (the Generator to advance: one
+    pose only)."""
+    if not batched:
+        state, words, generator = _stream(seed)
+        return state[None], words[None], generator
+    streams = [_stream(child) for child in _children(seed, B)]
+    width = max(len(w) for _, w, _ in streams)
+    if any(len(w) != width for _, w, _ in streams):  # spawn keys of different lengths: seed them here
+        four = np.empty(4, np.uint64)
+        for state, w, _ in streams:
+            if len(w):
+                seed_sequence_words(w, four)
+                pcg64_seed(four, state)
+        return np.array([st for st, _, _ in streams]), np.zeros((B, 0), np.uint64), None
+    return np.array([st for st, _, _ in streams]), np.array([w for _, w, _ in streams]).reshape(B, width), None
+
+
+def _ikin_compiled(args, Ts, theta, restarts, seed, batched, draw_first) -> IKResult:
     """Every pose's attempts in the kernel (in place): one pose by :func:`ik_one`, a batch on its threads."""
-    if Ts.shape[0] == 1:
-        ik_one(S, M, Ts[0], theta[0], starts[0], *kernel_args, out[0])
-    else:
-        _batch_kernel(S.shape[1], Ts.shape[0])(S, M, Ts, theta, starts, *kernel_args, out)
-
-
-def _restart_failed(S, M, Ts, theta, out, restarts, rngs, seed, batched, kernel_args):
-    """The poses whose first attempt failed get their restart configurations (drawn only now, in the order
-    the NumPy loop draws them) and run on from them, in place; a pose that still fails keeps the better of its
-    first attempt and its restarts."""
-    failed = np.flatnonzero(out[:, SUCCESS] < 1)
-    if not failed.size or not restarts:
-        return
-    n = theta.shape[1]
-    lo, hi = kernel_args[:2]
-    if rngs is None:
-        rngs = _generators(seed, theta.shape[0], batched)
-    first_theta, first = theta[failed].copy(), out[failed].copy()
-    starts = np.stack([rngs[b].uniform(lo, hi, (restarts, n)) for b in failed])
-    theta_r = np.ascontiguousarray(starts[:, 0])
-    out_r = np.empty((failed.size, 5))
-    _solve(S, M, np.ascontiguousarray(Ts[failed]), theta_r, np.ascontiguousarray(starts[:, 1:]), kernel_args, out_r)
-    out_r[:, ITERATIONS] += first[:, ITERATIONS]
-    out_r[:, RESTARTS] += 1
-    worse = (out_r[:, SUCCESS] < 1) & (
-        np.hypot(first[:, ERR_OMEGA], first[:, ERR_V]) <= np.hypot(out_r[:, ERR_OMEGA], out_r[:, ERR_V])
-    )
-    theta_r[worse] = first_theta[worse]
-    out_r[worse, ERR_OMEGA] = first[worse, ERR_OMEGA]
-    out_r[worse, ERR_V] = first[worse, ERR_V]
-    theta[failed] = theta_r
-    out[failed] = out_r
-
-
-def _ikin_compiled(args, Ts, theta, restarts, rngs, seed, batched) -> IKResult:
-    """First attempts of every pose in the kernel, then :func:`_restart_failed`."""
     S, M, eomg, ev, max_iterations, damping, lo, hi, wrap = args
     B, n = theta.shape
     out = np.empty((B, 5))
-    kernel_args = (lo, hi, wrap, eomg, ev, max_iterations, damping)
-    _solve(S, M, Ts, theta, np.empty((B, 0, n)), kernel_args, out)
-    _restart_failed(S, M, Ts, theta, out, restarts, rngs, seed, batched, kernel_args)
+    states, words, generator = _streams(seed, B, batched)
+    kernel_args = (restarts, states, words, draw_first, lo, hi, wrap, eomg, ev, max_iterations, damping)
+    if B == 1:
+        ik_one(S, M, Ts[0], theta[0], restarts, states[0], words[0], draw_first, *kernel_args[4:], out[0])
+    else:
+        _batch_kernel(n, B)(S, M, Ts, theta, *kernel_args, out)
+    _advance(generator, states[0])
     return _result(theta, out[:, SUCCESS] > 0, out[:, ITERATIONS], out[:, RESTARTS], out[:, ERR_OMEGA], out[:, ERR_V])
 
 
@@ -542,23 +585,6 @@ class ClosedFormIK:
 
     def __len__(self):
         return len(self.solutions)
-
-
-def _unit(v):
-    return v / np.linalg.norm(v)
-
-
-def _rot(axis, angle):
-    """The rotation by ``angle`` about the unit ``axis``: Rodrigues' formula (ch 3, eq 3.51), ``matrix_exp3``."""
-    return matrix_exp3(vec_to_so3(axis * angle))
-
-
-def _signed_angle(a, b, axis):
-    """The angle of the rotation about ``axis`` taking the direction of ``a`` to that of ``b`` (both
-    projected onto the plane normal to ``axis``): Paden-Kahan subproblem 1 (ch 6, exercise)."""
-    a = a - (a @ axis) * axis
-    b = b - (b @ axis) * axis
-    return math.atan2(axis @ np.cross(a, b), a @ b)
 
 
 def _axis_point(S_col):
@@ -592,8 +618,31 @@ def ur_family_parameters(Slist, M, tol: float = 1e-9) -> dict:
     p5, p6 = q5 + st[0] * w5, q6 + st[1] * w6
     if np.linalg.norm(p5 - p6) > 1e-7:
         raise ValueError(f"no closed form known here: axes 5 and 6 do not meet ({np.linalg.norm(p5 - p6):.3g} apart)")
+    p56 = 0.5 * (p5 + p6)
+    A2, B2 = q3 - q2 - ((q3 - q2) @ u0) * u0, q4 - q3 - ((q4 - q3) @ u0) * u0  # the planar links, normal to u
+    ref = np.cross(u0, w1)
     return {"w1": w1, "q1": q1, "u0": u0, "q2": q2, "q3": q3, "q4": q4, "w5": w5, "w6": w6,
-            "s6": float(np.sign(w6 @ u0)), "p56": 0.5 * (p5 + p6), "S": S, "M": M}  # fmt: skip
+            "s6": float(np.sign(w6 @ u0)), "p56": p56, "A2": A2, "B2": B2, "ref": ref / np.linalg.norm(ref),
+            "la": float(np.linalg.norm(A2)), "lb": float(np.linalg.norm(B2)),
+            "phi_home": math.atan2(u0 @ np.cross(A2, B2), A2 @ B2), "w": float(u0 @ (p56 - q1)),
+            "S": S, "M": M}  # fmt: skip
+
+
+#: (Slist, M) as bytes -> the closed-form kernel's arguments (an arm's geometry is found once)
+_UR_ARMS: dict = {}
+
+
+def _ur_arm(Slist, M):
+    S, Mc = np.asarray(Slist, dtype=float), np.asarray(M, dtype=float)
+    key = (S.shape, S.tobytes(), Mc.shape, Mc.tobytes())
+    if key not in _UR_ARMS:
+        g = ur_family_parameters(Slist, M)
+        geometry = np.ascontiguousarray([g[k] for k in GEOMETRY_ROWS], dtype=float)
+        if len(_UR_ARMS) > 64:
+            _UR_ARMS.clear()
+        _UR_ARMS[key] = (np.ascontiguousarray(g["S"]), np.ascontiguousarray(g["M"]), trans_inv(g["M"]),
+                         geometry, g["w"], g["s6"], g["la"], g["lb"], g["phi_home"])  # fmt: skip
+    return _UR_ARMS[key]
 
 
 def analytic_ik(robot, T, *, tol: float = 1e-9) -> ClosedFormIK:
@@ -610,73 +659,19 @@ def analytic_ik(robot, T, *, tol: float = 1e-9) -> ClosedFormIK:
     Every candidate is checked by the forward kinematics (within 1e-8) before it is returned.
     An arm of another geometry is a ``ValueError`` saying why (:func:`ur_family_parameters`).
     """
-    g = ur_family_parameters(robot.Slist, robot.M)
-    T = checked_transform(NUMPY, T, "T")
-    S, M = g["S"], g["M"]
-    R, p = T[:3, :3], T[:3, 3]
-    MR = M[:3, :3]
-    w1, q1, u0 = g["w1"], g["q1"], g["u0"]
-    P = p - R @ MR.T @ (M[:3, 3] - g["p56"])  # where axes 5 and 6 meet, for this pose
-    w = u0 @ (g["p56"] - q1)
-    a, b = u0 @ (P - q1), np.cross(w1, u0) @ (P - q1)
-    rho = math.hypot(a, b)
-    singular = set()
-    if rho < abs(w) - tol:
-        return ClosedFormIK(np.zeros((0, 6)), (), "out of reach: the wrist point is too near axis 1")
-    delta = math.acos(min(1.0, abs(w) / rho)) if rho > 0 else 0.0
-    if delta < 1e-7:
-        singular.add("shoulder")
-    base = math.atan2(b, a) if w >= 0 else math.atan2(b, a) + math.pi
-    thetas1 = {base + delta, base - delta} if delta >= 1e-7 else {base}
-    z6 = R @ MR.T @ g["w6"]
-    A2 = g["q3"] - g["q2"]
-    A2 = A2 - (A2 @ u0) * u0
-    B2 = g["q4"] - g["q3"]
-    B2 = B2 - (B2 @ u0) * u0
-    la, lb = np.linalg.norm(A2), np.linalg.norm(B2)
-    phi_home = _signed_angle(A2, B2, u0)
-    ref = _unit(np.cross(u0, w1))  # a direction normal to u, for theta_234
-    Minv = trans_inv(M)
-    out, reasons = [], set()
-    for t1 in thetas1:
-        u = _rot(w1, t1) @ u0
-        c5 = g["s6"] * (u @ z6)
-        t5 = math.acos(min(1.0, max(-1.0, c5)))
-        wrist = abs(math.sin(t5)) < 1e-7
-        if wrist:
-            singular.add("wrist")
-        for th5 in {t5, -t5} if not wrist else {t5}:
-            Q = _rot(w1, t1).T @ R @ MR.T
-            c = Q.T @ u0
-            e = _rot(g["w5"], -th5) @ u0
-            th6 = 0.0 if wrist else -_signed_angle(e, c, g["w6"])
-            E = _exp_screw(S[:, 0], -t1) @ T @ Minv @ _exp_screw(S[:, 5], -th6) @ _exp_screw(S[:, 4], -th5)
-            t234 = _signed_angle(ref, E[:3, :3] @ ref, u0)
-            d = E[:3, :3] @ g["q4"] + E[:3, 3] - g["q2"]
-            d = d - (d @ u0) * u0
-            cg = (d @ d - la * la - lb * lb) / (2 * la * lb)
-            if abs(cg) > 1 + 1e-9:
-                reasons.add("out of reach: the wrist point is beyond the arm's two links")
-                continue
-            gamma = math.acos(min(1.0, max(-1.0, cg)))
-            if abs(math.sin(gamma)) < 1e-7:
-                singular.add("elbow")
-            for gm in {gamma, -gamma} if abs(math.sin(gamma)) >= 1e-7 else {gamma}:
-                th3 = gm - phi_home
-                th2 = _signed_angle(A2 + _rot(u0, th3) @ B2, d, u0)
-                th4 = t234 - th2 - th3
-                out.append(wrap_angles(np.array([t1, th2, th3, th4, th5, th6])))
-    kept = []
-    for th in out:
-        if np.abs(fkin_space(M, S, th) - T).max() > 1e-8:
-            continue  # a root of one equation that the pose as a whole does not satisfy
-        if not any(np.abs(wrap_angles(th - k)).max() < 1e-9 for k in kept):
-            kept.append(th)
-    sols = np.array(kept) if kept else np.zeros((0, 6))
-    reason = "" if kept else (" ; ".join(sorted(reasons)) or "out of reach")
-    return ClosedFormIK(sols, tuple(sorted(singular)), reason)
-
-
-def _exp_screw(S_col, theta):
-    """``e^{[S] theta}`` of one screw column (ch 3, Proposition 3.25)."""
-    return matrix_exp6(vec_to_se3(S_col * theta))
+    arm = _ur_arm(robot.Slist, robot.M)
+    solutions, flags, defects = np.empty((8, 6)), np.zeros(5, np.bool_), np.empty(4)
+    Ta = np.asarray(T, dtype=float) if not (isinstance(T, np.ndarray) and T.dtype == np.float64) else T
+    k = -1
+    if Ta.shape == (4, 4):  # the common case checked in the kernel; a pose to check or project goes the long way
+        k = ur_closed_form_checked(*arm, np.ascontiguousarray(Ta), tol, ROTATION_TOL, defects, solutions, flags)
+    if k < 0:
+        Tc = _transforms(T, "T")
+        if Tc.shape[0] != 1:
+            raise ValueError(f"T must be one pose of shape (4, 4); got {np.shape(T)}")
+        k = ur_closed_form(*arm, Tc[0], tol, solutions, flags)
+    singular = tuple(name for name, f in (("elbow", ELBOW), ("shoulder", SHOULDER), ("wrist", WRIST)) if flags[f])
+    reasons = [text for f, text in ((BEYOND_THE_LINKS, "out of reach: the wrist point is beyond the arm's two links"),
+                                    (FAR_FROM_AXIS_1, "out of reach: the wrist point is too near axis 1")) if flags[f]]  # fmt: skip
+    reason = "" if k else (" ; ".join(reasons) or "out of reach")
+    return ClosedFormIK(solutions[:k].copy(), singular, reason)

@@ -69,3 +69,45 @@ def test_other_arms_are_refused_with_the_reason():
         analytic_ik(robots.planar_3r(), np.eye(4))
     with pytest.raises(ValueError, match="T is not a homogeneous transform"):
         analytic_ik(robots.ur5(), np.zeros((4, 4)))
+
+
+def test_the_shoulder_singularity_is_reported():
+    """The wrist point on the cylinder of radius |w| about axis 1 (its reach across the shoulder offset zero):
+    the two shoulder branches merge, reported as ``"shoulder"``, and the pose is still solved."""
+    from scipy.optimize import brentq
+
+    from mr_gym.symbolic import ur_family_parameters
+
+    ur5 = robots.ur5()
+    g = ur_family_parameters(ur5.Slist, ur5.M)
+
+    def reach(t2):  # the wrist point's signed distance across axis 1, normal to the offset along u
+        q = np.array([0.4, t2, 1.0, 0.3, 0.9, 0.2])
+        T = fkin_space(ur5.M, ur5.Slist, q)
+        P = T[:3, 3] - T[:3, :3] @ ur5.M[:3, :3].T @ (ur5.M[:3, 3] - g["p56"]) - g["q1"]
+        u = fkin_space(np.eye(4), ur5.Slist[:, :1], q[:1])[:3, :3] @ g["u0"]
+        return np.cross(g["w1"], u) @ P
+
+    grid = np.linspace(-np.pi, np.pi, 73)
+    signs = np.sign([reach(t) for t in grid])
+    i = int(np.flatnonzero(signs[:-1] != signs[1:])[0])
+    t2 = brentq(reach, grid[i], grid[i + 1], xtol=1e-14)
+    q = np.array([0.4, t2, 1.0, 0.3, 0.9, 0.2])
+    T = fkin_space(ur5.M, ur5.Slist, q)
+    res = analytic_ik(ur5, T)
+    assert "shoulder" in res.singular and any(_same(th, q, 1e-5) for th in res.solutions)
+    for th in res.solutions:
+        assert np.abs(fkin_space(ur5.M, ur5.Slist, th) - T).max() < 1e-8
+
+
+def test_a_pose_needing_projection_takes_the_checked_path():
+    """A rotation 1e-10 off SO(3) is projected (the kernel's own check sends it the long way) and solved."""
+    ur5 = robots.ur5()
+    q = np.array([0.3, -1.0, 1.2, 0.4, 1.1, 0.7])
+    T = fkin_space(ur5.M, ur5.Slist, q)
+    noisy = T.copy()
+    noisy[:3, :3] *= 1 + 1e-10
+    res = analytic_ik(ur5, noisy.tolist())
+    assert any(_same(th, q, 1e-7) for th in res.solutions)
+    with pytest.raises(ValueError, match="T must"):
+        analytic_ik(ur5, np.stack([T, T]))

@@ -63,13 +63,55 @@ def test_whole_solves_agree_and_every_answer_is_a_solution(ur5):
 
 def test_restarts_draw_the_numpy_loops_configurations(ur5):
     """A pose no first guess reaches within one iteration: both run through their restarts, drawing the same
-    configurations from the seed (the kernel draws them all at once, in the loop's order)."""
+    configurations from the seed (the kernel draws them itself, from NumPy's own stream)."""
     Ts, guesses = _problems(ur5, 40, 3)
     for i, (T, g) in enumerate(zip(Ts, guesses, strict=True)):
         c = ikin(ur5.Slist, ur5.M, T, g, seed=i, max_iterations=3, restarts=4)
         p = ikin(ur5.Slist, ur5.M, T, g, seed=i, max_iterations=3, restarts=4, compiled=False)
         assert c.restarts == p.restarts and c.success == p.success and c.iterations == p.iterations
         np.testing.assert_allclose(c.theta, p.theta, atol=1e-9)
+
+
+SEEDS = [0, 1, 5, 2**32 - 1, 2**32, 2**64 + 7, 2**200 + 3, [1, 2, 3], [2**33, 5]]
+
+
+@pytest.mark.parametrize("seed", [*SEEDS, "fresh", "child", "grandchild"])
+def test_the_kernels_stream_is_numpys_default_rng(seed):
+    """The kernel's SeedSequence and PCG64 (written out in numba) give ``default_rng(seed).uniform(lo, hi)``'s
+    numbers exactly, for small, 32-bit-edge, huge and list seeds, fresh OS entropy and spawned children."""
+    from mr_gym.symbolic.ik_kernel import _draw
+    from mr_gym.symbolic.inverse_kinematics import _stream
+
+    seq = {"fresh": np.random.SeedSequence(), "child": np.random.SeedSequence(3).spawn(4)[3],
+           "grandchild": np.random.SeedSequence(2**40).spawn(3)[2].spawn(2)[1]}.get(str(seed))  # fmt: skip
+    seq = seq if seq is not None else np.random.SeedSequence(seed)
+    lo, hi = np.array([-np.pi, -1.0, 0.0]), np.array([np.pi, 2.5, 1e-3])
+    state, words, _ = _stream(seed if isinstance(seed, int) else seq)
+    drawn = np.empty((200, 3))
+    for row in drawn:
+        _draw(row, lo, hi, state, words)
+    np.testing.assert_array_equal(drawn, np.random.default_rng(seq).uniform(lo, hi, (200, 3)))
+
+
+def test_a_generator_seed_is_drawn_from_and_advanced(ur5):
+    """``seed=`` a Generator: the restarts are its own draws (as the NumPy loop takes them) and it is left
+    where the NumPy loop leaves it."""
+    Ts, guesses = _problems(ur5, 10, 6)
+    for b in range(10):
+        g1, g2 = np.random.default_rng(b), np.random.default_rng(b)
+        c = ikin(ur5.Slist, ur5.M, Ts[b], guesses[b], seed=g1, max_iterations=3, restarts=3)
+        p = ikin(ur5.Slist, ur5.M, Ts[b], guesses[b], seed=g2, max_iterations=3, restarts=3, compiled=False)
+        assert c.restarts == p.restarts and c.iterations == p.iterations
+        np.testing.assert_allclose(c.theta, p.theta, atol=1e-9)
+        assert g1.random() == g2.random()
+
+
+def test_a_bad_seed_is_numpys_error(ur5):
+    T = fkin_space(ur5.M, ur5.Slist, np.zeros(6))
+    with pytest.raises(ValueError, match="non-negative"):
+        ikin(ur5.Slist, ur5.M, T, np.ones(6), seed=-1)
+    with pytest.raises(TypeError):
+        ikin(ur5.Slist, ur5.M, T, np.ones(6), seed=1.5)
 
 
 def test_joint_limits_are_kept():
