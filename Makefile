@@ -14,7 +14,7 @@ GYM_OLDEST ?= 1.1.0
 # Ray RLlib pins Gymnasium 1.2.2: its test runs in a virtual environment of its own.
 VENV_RLLIB ?= .venv-rllib
 
-.PHONY: demo test test-oldest test-rllib lint bench notebooks clean
+.PHONY: demo test test-oldest test-rllib lint bench notebooks site handout browser clean
 
 $(VENV)/.installed-%: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -26,8 +26,16 @@ $(VENV)/.installed-%: pyproject.toml
 demo: $(VENV)/.installed-dev
 	$(PY) -m mr_gym.envs.demo
 
-test: $(VENV)/.installed-dev
-	$(PY) -m pytest -q -n 2
+# the site's test (tests/test_site.py) opens its pages in a real headless Chromium: Debian's, installed here
+# when it is missing and this is a root shell with apt (CI); elsewhere install it yourself, or the test skips
+browser:
+	@command -v chromium >/dev/null || command -v chromium-browser >/dev/null || \
+	  { if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	      (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null); \
+	    else echo "no Chromium here: tests/test_site.py will be skipped (apt-get install chromium)"; fi; }
+
+test: $(VENV)/.installed-dev browser
+	$(PY) -m pytest -q -n 2 --dist loadgroup
 
 test-oldest: $(VENV)/.installed-dev
 	rm -rf .gym-oldest && $(PY) -m pip install -q --no-deps --target .gym-oldest "gymnasium==$(GYM_OLDEST)"
@@ -42,14 +50,23 @@ test-rllib:
 	MR_GYM_REQUIRE_RLLIB=1 $(VENV_RLLIB)/bin/python -m pytest -q -s tests/test_rllib.py
 
 lint: $(VENV)/.installed-dev
-	$(VENV)/bin/ruff check mr_gym symbolic envs tests benchmarks examples
-	$(VENV)/bin/ruff format --check mr_gym symbolic envs tests benchmarks examples
+	$(VENV)/bin/ruff check mr_gym symbolic envs tests benchmarks examples docs/site
+	$(VENV)/bin/ruff format --check mr_gym symbolic envs tests benchmarks examples docs/site
 
 notebooks: $(VENV)/.installed-dev
 	$(VENV)/bin/jupyter lab notebooks/
+
+# the course site: every notebook executed as shipped, as static HTML in build/site (open build/site/index.html);
+# also refreshes the README's two screenshots
+site: $(VENV)/.installed-dev browser
+	$(PY) docs/site/build.py --out build/site --screenshots docs/site
+
+# student copies of the notebooks, worked solutions removed, in handouts/
+handout: $(VENV)/.installed-dev
+	$(PY) -m mr_gym.handout notebooks --out handouts
 
 bench: $(VENV)/.installed-dev
 	$(PY) benchmarks/run_all.py
 
 clean:
-	rm -rf $(VENV) $(VENV_RLLIB) .pytest_cache .ruff_cache .hypothesis .gym-oldest
+	rm -rf $(VENV) $(VENV_RLLIB) .pytest_cache .ruff_cache .hypothesis .gym-oldest build handouts
