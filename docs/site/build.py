@@ -331,8 +331,13 @@ def main() -> None:
     index = build(args.out.resolve(), args.executed)
     print(f"site: {index} (open it in a browser; it needs no server and no network)")
     if args.screenshots:
-        for shot in screenshots(args.out.resolve(), args.screenshots):
-            print(f"screenshot: {shot}")
+        try:
+            shots = screenshots(args.out.resolve(), args.screenshots)
+        except Exception as e:  # no Chromium, or no Playwright: the site itself is built
+            print(f"screenshots skipped ({type(e).__name__}: {str(e).splitlines()[0]}); make browser installs Chromium")
+        else:
+            for shot in shots:
+                print(f"screenshot: {shot}")
 
 
 if __name__ == "__main__":
