@@ -122,6 +122,9 @@ class ArmTask:
         #: revolute joints with a full turn of range wrap into [-pi, pi); the others stop at their limits
         self.wrap = (np.linalg.norm(self.robot.Slist[:3], axis=0) > 0.5) & (lim[:, 1] - lim[:, 0] >= 2 * math.pi - 1e-9)
         self.q_limits = np.ascontiguousarray(lim, dtype=np.float64)
+        # within_limits' bounds: a wrapping joint is not clipped (one np.clip a call, not np.where of two)
+        self._clip_low = np.where(self.wrap, -np.inf, self.q_limits[:, 0])
+        self._clip_high = np.where(self.wrap, np.inf, self.q_limits[:, 1])
         self.q = np.zeros((self.num, n))
         self.qd = np.zeros((self.num, n))
         self.t = np.zeros(self.num)  # time since reset, seconds
@@ -255,7 +258,7 @@ class ArmTask:
 
     def within_limits(self, q):
         """``q`` with its non-wrapping joints clipped into their limits (for sampled starts and goals)."""
-        return np.where(self.wrap, q, np.clip(q, self.q_limits[:, 0], self.q_limits[:, 1]))
+        return np.clip(q, self._clip_low, self._clip_high)
 
     # ----- the API the envs call
     def reset(self, idx, rngs, options=None) -> None:

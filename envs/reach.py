@@ -14,12 +14,18 @@ from .layout import ObsLayout
 __all__ = ["GoalReachEnv", "GoalReachTask", "GoalReachVectorEnv", "ReachEnv", "ReachTask", "ReachVectorEnv"]
 
 
+def uniform(rng, low, high, n: int):
+    """``rng.uniform(low, high, n)``'s very numbers (NumPy computes ``low + (high - low) U[0, 1)``, draw by draw),
+    without its broadcasting cost: 8 µs a call with array bounds, a third of a reset's time on the 2R arm."""
+    return low + (high - low) * rng.random(n)
+
+
 def sample_around_home(task, rng, spread):
     """A joint vector: the task's ``home`` plus uniform noise of +-``spread``, or (no home) uniform within the limits."""
     if task.home is None:
         lim = task.robot.q_limits
-        return rng.uniform(lim[:, 0], lim[:, 1])
-    return task.within_limits(task.home + rng.uniform(-spread, spread, task.n))
+        return uniform(rng, lim[:, 0], lim[:, 1], task.n)
+    return task.within_limits(task.home + uniform(rng, -spread, spread, task.n))
 
 
 class ReachTask(ArmTask):

@@ -11,7 +11,7 @@ from mr_gym.symbolic.checks import check_number
 from . import kernels
 from .core import ArmEnv, ArmTask, ArmVectorEnv
 from .layout import ObsLayout
-from .reach import sample_around_home
+from .reach import sample_around_home, uniform
 from .trajectories import point_to_point
 
 __all__ = ["TorqueTrackEnv", "TorqueTrackVectorEnv", "TrackTask"]
@@ -65,7 +65,7 @@ class TrackTask(ArmTask):
 
     def _sample(self, i, rng, options):
         qa = sample_around_home(self, rng, 0.5)
-        qb = self.within_limits(qa + rng.uniform(-self.max_move, self.max_move, self.n))
+        qb = self.within_limits(qa + uniform(rng, -self.max_move, self.max_move, self.n))
         self.q_start[i] = options.get("q_start", qa)
         self.q_goal[i] = options.get("q_goal", qb)
         self.q[i] = self.q_start[i]
