@@ -41,10 +41,15 @@ def single_steps_per_s(env_id: str, steps: int = 30000, seed: int = 0, policy=No
 
 
 def vector_steps_per_s(env_id: str, num_envs: int = 1024, steps: int = 200, **kwargs) -> float:
+    """Steps per second of a vector env (random actions, best of 3 runs of ``steps``), timed once its kernels'
+    thread choices are made (each build compiled and timed once), as ``make demo`` does."""
     venv = gym.make_vec(env_id, num_envs=num_envs, **kwargs)
     venv.reset(seed=0)
     acts = np.random.default_rng(0).uniform(-1, 1, (num_envs, venv.single_action_space.shape[0])).astype(np.float32)
     for _ in range(5):
+        venv.step(acts)
+    task = getattr(venv.unwrapped, "task", None)  # ours: time the steady state, after each kernel's thread choice
+    while task is not None and not all(c.calibrated for c in task.thread_choices.values()):
         venv.step(acts)
     best = 0.0
     for _ in range(3):
