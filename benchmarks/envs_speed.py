@@ -41,15 +41,13 @@ def single_steps_per_s(env_id: str, steps: int = 30000, seed: int = 0, policy=No
 
 
 def vector_steps_per_s(env_id: str, num_envs: int = 1024, steps: int = 200, **kwargs) -> float:
-    """Steps per second of a vector env (random actions, best of 3 runs of ``steps``), timed once its kernels'
-    thread choices are made (each build compiled and timed once), as ``make demo`` does."""
+    """Steps per second of a Gymnasium vector env (random actions, best of 3 runs of ``steps``): the reference's
+    ``make_vec``. Ours are timed by :func:`vector_threads.vector_rate` (the mean over 1.5 s, after the thread
+    choice's first timings), the same measurement as the threads table."""
     venv = gym.make_vec(env_id, num_envs=num_envs, **kwargs)
     venv.reset(seed=0)
     acts = np.random.default_rng(0).uniform(-1, 1, (num_envs, venv.single_action_space.shape[0])).astype(np.float32)
     for _ in range(5):
-        venv.step(acts)
-    task = getattr(venv.unwrapped, "task", None)  # ours: time the steady state, after each kernel's thread choice
-    while task is not None and not all(c.calibrated for c in task.thread_choices.values()):
         venv.step(acts)
     best = 0.0
     for _ in range(3):
@@ -62,6 +60,11 @@ def vector_steps_per_s(env_id: str, num_envs: int = 1024, steps: int = 200, **kw
 
 def run() -> tuple[str, dict]:
     """The throughput table and the measured ratios to Reacher-v5."""
+    try:  # here, not at the top: vector_threads imports this module's single_steps_per_s
+        from benchmarks.vector_threads import vector_rate
+    except ImportError:
+        from vector_threads import vector_rate
+
     ref = single_steps_per_s("Reacher-v5")
     ref_vec = vector_steps_per_s("Reacher-v5", num_envs=8, steps=1000, vectorization_mode="sync")
     rows = [["MuJoCo Reacher-v5, `gymnasium.make`", f"{ref:,.0f}", "1.0", "reference"]]
@@ -72,11 +75,12 @@ def run() -> tuple[str, dict]:
         ratios[env_id] = s / ref
         rows.append([f"{env_id}, `gymnasium.make`", f"{s:,.0f}", f"{s / ref:.1f}", f">= {target}" if target else ""])
     for env_id, target in (("mr/Reach2R-v0", 100), ("mr/ReachUR5-v0", 30)):
-        s = vector_steps_per_s(env_id)
+        s = vector_rate(env_id, 1024, "auto")[0]
         ratios[f"{env_id} x1024"] = s / ref
         rows.append([f"{env_id}, native vector env, 1024 envs", f"{s:,.0f}", f"{s / ref:.0f}", f">= {target}"])
-    text = "Environment steps per second (random actions, best of 3):\n\n" + table(
-        ["environment", "steps/s", "ratio to Reacher-v5", "target"], rows
+    text = (
+        "Environment steps per second (random actions; one env: best of 3; our native vector envs: the mean over 1.5 s):\n\n"
+        + table(["environment", "steps/s", "ratio to Reacher-v5", "target"], rows)
     )
     return text, ratios
 

@@ -67,13 +67,15 @@ def _policy():
 
 def vector_rate(env_id, num_envs, threads, seconds=1.5, policy=None) -> tuple[float, dict]:
     """Steps per second of a native vector env over ``seconds`` (the mean: what a run gets) and its threads at
-    the end."""
+    the end; timed after 0.3 s of warm-up and once every kernel's thread choice is made (each build compiled
+    and timed once)."""
     kwargs = {} if threads == "auto" else {"threads": threads}
     venv = gym.make_vec(env_id, num_envs=num_envs, **kwargs)
     obs, _ = venv.reset(seed=0)
     acts = np.random.default_rng(0).uniform(-1, 1, (num_envs, venv.single_action_space.shape[0])).astype(np.float32)
-    t0 = time.perf_counter()
-    while time.perf_counter() - t0 < 0.3:  # compilation, the thread choice's first timings
+    choices = venv.unwrapped.task.thread_choices.values()
+    t0 = time.perf_counter()  # compilation (the first call of each build), the thread choice's first timings
+    while (time.perf_counter() - t0 < 0.3 or not all(c.calibrated for c in choices)) and time.perf_counter() - t0 < 10:
         obs = venv.step(acts)[0]
     steps, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:
