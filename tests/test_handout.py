@@ -11,7 +11,8 @@ from pathlib import Path
 
 import nbformat
 import pytest
-from nbclient import NotebookClient
+
+from mr_gym.notebooks import execute
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
@@ -43,9 +44,7 @@ def test_a_handout_runs_and_says_no_answer_yet(handouts, monkeypatch):
     monkeypatch.delenv("MR_GYM_FAST", raising=False)
     path = handouts / "04_forward_kinematics.ipynb"
     nb = nbformat.read(path, as_version=4)
-    NotebookClient(
-        nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(ROOT / "notebooks")}}
-    ).execute(env={**os.environ, "MPLBACKEND": "Agg"})
+    execute(nb, ROOT / "notebooks", timeout=600, env={**os.environ, "MPLBACKEND": "Agg"})
     outputs = json.dumps([c.get("outputs", []) for c in nb.cells])
     assert "no answer yet" in outputs
 

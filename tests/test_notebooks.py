@@ -4,12 +4,12 @@ nbconvert --execute ...``); these tests always run the notebooks as shipped, wit
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import nbformat
 import pytest
-from nbclient import NotebookClient
+
+from mr_gym.notebooks import execute
 
 NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
 
@@ -35,5 +35,22 @@ def test_notebook_executes(path, monkeypatch):
     monkeypatch.delenv("MR_GYM_FAST", raising=False)  # what students run: never the shortened path
     monkeypatch.setenv("MPLBACKEND", "Agg")
     nb = nbformat.read(path, as_version=4)
-    client = NotebookClient(nb, timeout=900, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}})
-    client.execute(env=dict(os.environ))  # raises CellExecutionError, naming the cell, if any cell fails
+    execute(nb, path.parent)  # raises CellExecutionError, naming the cell, if any cell fails
+
+
+def _run_tiny(tag: str) -> str:
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(f"print('{tag}')")])
+    execute(nb, Path.cwd(), timeout=120)
+    return nb.cells[0].outputs[0]["text"].strip()
+
+
+def test_kernels_started_at_once_answer_their_own_clients():
+    """Four processes start a kernel at the same moment (as parallel test workers and the site build do): each
+    gets its own cell's output back (the kernels talk over private IPC sockets, so they cannot take each
+    other's TCP ports)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    tags = [f"kernel-{i}" for i in range(4)]
+    with ProcessPoolExecutor(4, mp_context=multiprocessing.get_context("spawn")) as pool:  # no fork of a worker
+        assert list(pool.map(_run_tiny, tags, timeout=300)) == tags

@@ -112,14 +112,12 @@ def mathjax_head() -> str:
 def execute(path: Path, out: Path) -> Path:
     """Run a notebook top to bottom as shipped (no MR_GYM_FAST), as the tests do; the executed copy in ``out``."""
     import nbformat
-    from nbclient import NotebookClient
+
+    from mr_gym.notebooks import execute as run
 
     env = {k: v for k, v in os.environ.items() if k != "MR_GYM_FAST"}
     env["MPLBACKEND"] = "module://matplotlib_inline.backend_inline"  # figures as outputs (Agg would drop them)
-    nb = nbformat.read(path, as_version=4)
-    NotebookClient(nb, timeout=900, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}}).execute(
-        env=env
-    )
+    nb = run(nbformat.read(path, as_version=4), path.parent, env=env)
     target = out / path.name
     nbformat.write(nb, target)
     return target
