@@ -305,29 +305,39 @@ def ikin(
                     float(out.error_omega[0]), float(out.error_v[0]))  # fmt: skip
 
 
-#: (Slist, M, joint_limits) as bytes -> their checked arrays and the joints that wrap: a loop of solves on one
-#: arm checks its chain once
+def _memo(cache: dict, values, build):
+    """``build()``, once for each set of array-like ``values`` (keyed by their shapes and bytes; at most 64
+    entries kept): a loop of calls on one arm checks and prepares the arm once. Values that are not numbers
+    are not cached: ``build`` runs and its checks say what is wrong."""
+    key = []
+    try:
+        for v in values:
+            a = None if v is None else np.asarray(v, dtype=float)
+            key.append(None if a is None else (a.shape, a.tobytes()))
+    except (TypeError, ValueError):
+        return build()
+    key = tuple(key)
+    hit = cache.get(key)
+    if hit is None:
+        hit = build()
+        if len(cache) > 64:
+            cache.clear()
+        cache[key] = hit
+    return hit
+
+
+#: (Slist, M, joint_limits) -> their checked arrays and the joints that wrap
 _CHAINS: dict = {}
 
 
 def _chain_checked(Slist, M, joint_limits):
-    arrays = [np.asarray(x, dtype=float) if x is not None else None for x in (Slist, M, joint_limits)]
-    try:
-        key = tuple((a.shape, a.tobytes()) if a is not None else None for a in arrays)
-    except (TypeError, ValueError):  # not numeric: the checks below say so
-        key = None
-    hit = _CHAINS.get(key) if key is not None else None
-    if hit is not None:
-        return hit
-    S = NUMPY.mat(Slist, (6, None), "Slist")
-    Mc = _transforms(M, "M")[0]  # checked and projected onto SO(3) like T
-    lo, hi, wrap = _limits(S, joint_limits)
-    chain = (np.ascontiguousarray(S), np.ascontiguousarray(Mc), lo, hi, wrap)
-    if key is not None:
-        if len(_CHAINS) > 64:
-            _CHAINS.clear()
-        _CHAINS[key] = chain
-    return chain
+    def build():
+        S = NUMPY.mat(Slist, (6, None), "Slist")
+        Mc = _transforms(M, "M")[0]  # checked and projected onto SO(3) like T
+        lo, hi, wrap = _limits(S, joint_limits)
+        return np.ascontiguousarray(S), np.ascontiguousarray(Mc), lo, hi, wrap
+
+    return _memo(_CHAINS, (Slist, M, joint_limits), build)
 
 
 def _ikin_one_fast(S, M, lo, hi, wrap, T, theta0, eomg, ev, max_iterations, restarts, damping, seed):
@@ -628,21 +638,18 @@ def ur_family_parameters(Slist, M, tol: float = 1e-9) -> dict:
             "S": S, "M": M}  # fmt: skip
 
 
-#: (Slist, M) as bytes -> the closed-form kernel's arguments (an arm's geometry is found once)
+#: (Slist, M) -> the closed-form kernel's arguments (an arm's geometry is found once)
 _UR_ARMS: dict = {}
 
 
 def _ur_arm(Slist, M):
-    S, Mc = np.asarray(Slist, dtype=float), np.asarray(M, dtype=float)
-    key = (S.shape, S.tobytes(), Mc.shape, Mc.tobytes())
-    if key not in _UR_ARMS:
+    def build():
         g = ur_family_parameters(Slist, M)
         geometry = np.ascontiguousarray([g[k] for k in GEOMETRY_ROWS], dtype=float)
-        if len(_UR_ARMS) > 64:
-            _UR_ARMS.clear()
-        _UR_ARMS[key] = (np.ascontiguousarray(g["S"]), np.ascontiguousarray(g["M"]), trans_inv(g["M"]),
-                         geometry, g["w"], g["s6"], g["la"], g["lb"], g["phi_home"])  # fmt: skip
-    return _UR_ARMS[key]
+        return (np.ascontiguousarray(g["S"]), np.ascontiguousarray(g["M"]), trans_inv(g["M"]), geometry, g["w"],
+                g["s6"], g["la"], g["lb"], g["phi_home"])  # fmt: skip
+
+    return _memo(_UR_ARMS, (Slist, M), build)
 
 
 def analytic_ik(robot, T, *, tol: float = 1e-9) -> ClosedFormIK:
