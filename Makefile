@@ -24,7 +24,7 @@ $(VENV)/.installed-%: pyproject.toml
 	touch $@
 
 demo: $(VENV)/.installed-dev
-	$(PY) -m mr_gym.envs.demo
+	$(PY) -m mr_gym
 
 # the site's test (tests/test_site.py) opens its pages in a real headless Chromium: Debian's, installed here
 # when it is missing and this is a root shell with apt (CI); elsewhere install it yourself, or the test skips
@@ -57,16 +57,16 @@ notebooks: $(VENV)/.installed-dev
 	$(VENV)/bin/jupyter lab notebooks/
 
 # the course site: every notebook executed as shipped, as static HTML in build/site (open build/site/index.html);
-# also refreshes the README's two screenshots
+# also refreshes the two screenshots of docs/teaching.md
 site: $(VENV)/.installed-dev browser
 	$(PY) docs/site/build.py --out build/site --screenshots docs/site
 
 # student copies of the notebooks, worked solutions removed, in handouts/
 handout: $(VENV)/.installed-dev
-	$(PY) -m mr_gym.handout notebooks --out handouts
+	$(PY) -m mr_gym.teaching.handout notebooks --out handouts
 
 bench: $(VENV)/.installed-dev
-	$(PY) benchmarks/run_all.py
+	$(PY) -m benchmarks
 
 clean:
 	rm -rf $(VENV) $(VENV_RLLIB) .pytest_cache .ruff_cache .hypothesis .gym-oldest build handouts

@@ -1,15 +1,11 @@
 """UR5 dynamics speed: the compiled model beside pinocchio (C++, called from Python) and the
 Modern Robotics library, in one run, as ratios; plus cold and warm build times.
 
-    python benchmarks/dynamics.py
+    python -m benchmarks.dynamics
 """
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
 import tempfile
 
 import modern_robotics as mr
@@ -17,35 +13,17 @@ import numpy as np
 import pinocchio as pin
 
 from mr_gym.symbolic import compile_model, robots
-from mr_gym.symbolic.interop import to_pinocchio
+from mr_gym.symbolic.robots import to_pinocchio
 
-try:
-    from benchmarks._timing import per_call_us, table
-except ImportError:
-    from _timing import per_call_us, table
-
-BUILD = """
-import json, sys, time
-t0 = time.perf_counter()
-from mr_gym.symbolic import compile_model, robots
-m = compile_model(robots.ur5(), progress=False)
-t1 = time.perf_counter()
-m.forward_dynamics([0.0] * 6, [0.0] * 6, [0.0] * 6)  # loads that kernel from numba's cache
-sys.stdout.write(json.dumps({"seconds": t1 - t0, "first_call": time.perf_counter() - t0}))
-"""
+from . import fresh
+from .timing import per_call_us, table
 
 
 def build_times() -> dict:
-    """Cold (fresh cache: derive + generate + numba) and warm (import + load) in fresh processes."""
+    """Cold (fresh cache: derive + generate + numba) and warm (import + load) in fresh processes
+    (:mod:`benchmarks.fresh.build`)."""
     with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, MR_GYM_CACHE=cache)
-        out = {}
-        for kind in ("cold", "warm"):  # fresh processes outside the repository: the installed package
-            p = subprocess.run(
-                [sys.executable, "-c", BUILD], env=env, cwd=cache, capture_output=True, text=True, check=True
-            )
-            out[kind] = json.loads(p.stdout)
-    return out
+        return {kind: fresh.run("build", cache=cache) for kind in ("cold", "warm")}
 
 
 def run(batch: int = 1024) -> tuple[str, str, dict]:

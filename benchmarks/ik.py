@@ -5,7 +5,7 @@ the Robotics Toolbox's C++ ``ik_LM`` and the Modern Robotics library's ``IKinBod
 the same run. Every solver's answer is checked the same way: the pose error twist of the forward
 kinematics, ``|omega_b| <= 1e-7`` and ``|v_b| <= 1e-7``.
 
-    python benchmarks/ik.py [--targets 1000]
+    python -m benchmarks.ik [--targets 1000]
 """
 
 from __future__ import annotations
@@ -21,10 +21,7 @@ import numpy as np
 import mr_gym.symbolic as S
 from mr_gym.symbolic import robots
 
-try:
-    from benchmarks._timing import table
-except ImportError:  # run as a script
-    from _timing import table
+from .timing import table
 
 TOL = 1e-7
 

@@ -1,6 +1,6 @@
 """The README's training-results table from ``mr-gym train`` run folders, seeds of one run in one row.
 
-    python benchmarks/training_results.py runs/reach2r-ppo-s0 runs/reach2r-ppo-s1 runs/reach2r-ppo-s2 \\
+    python -m benchmarks.training_results runs/reach2r-ppo-s0 runs/reach2r-ppo-s1 runs/reach2r-ppo-s2 \\
         --docs docs/training --compare runs/reach2r-sac runs/reach2r-ppo-s0 --compare-name reach2r-sac-vs-ppo
 
 Runs whose ``config.json`` differ only in the seed are one row: the trained policy's success rate over its
@@ -39,7 +39,7 @@ def group(runs) -> list[list[dict]]:
     return list(groups.values())
 
 
-def _spread(values, fmt, unit="") -> str:
+def spread(values, fmt, unit="") -> str:
     values = [v for v in values if v is not None]
     if not values:
         return "—"
@@ -49,28 +49,38 @@ def _spread(values, fmt, unit="") -> str:
     return f"{fmt.format(mean)}{unit} ({fmt.format(min(values))}–{fmt.format(max(values))})"
 
 
+def reached(results: list[dict], success: float = 0.9) -> dict:
+    """Seeds of one run: each one's time to ``success`` on its learning curve (``None``: never), the command
+    that trained them (``--seed S`` for several seeds) and the seeds."""
+    first = results[0]
+    config = first["config"]
+    points = [time_to(res["curve"], success) for res in results]
+    seeds = sorted(res["config"]["seed"] for res in results)
+    command = train_command(config, "runs/" + first["run"].name)
+    if len(results) > 1:
+        command = command.replace(f"--seed {config['seed']}", "--seed S").replace(f"-s{config['seed']}", "-sS")
+    return {"seconds": [r["seconds"] if r else None for r in points],
+            "steps": [r["timesteps"] if r else None for r in points],
+            "never": sum(r is None for r in points), "command": command, "seeds": seeds}  # fmt: skip
+
+
 def row(results: list[dict]) -> str:
     first = results[0]
     config = first["config"]
     by = [{r["policy"]: r for r in res["evaluation"]} for res in results]
-    reached = [time_to(res["curve"]) for res in results]
-    seconds = [r["seconds"] if r else None for r in reached]
-    steps = [r["timesteps"] if r else None for r in reached]
-    never = sum(r is None for r in reached)
-    seeds = sorted(res["config"]["seed"] for res in results)
-    to_90 = _spread(seconds, "{:.0f}", " s") + " / " + _spread([s / 1e6 if s else None for s in steps], "{:.2f}", " M")
-    if never:
-        to_90 += f"; {never} of {len(results)} never"
-    command = train_command(config, "runs/" + first["run"].name)
-    if len(results) > 1:
-        command = command.replace(f"--seed {config['seed']}", "--seed S").replace(f"-s{config['seed']}", "-sS")
-    cell = f"`{command}`" + (f" (S = {', '.join(map(str, seeds))})" if len(results) > 1 else "")
-    success = _spread([100 * b["trained"]["success_rate"] for b in by], "{:.0f}", " %")
+    r90 = reached(results)
+    to_90 = spread(r90["seconds"], "{:.0f}", " s") + " / "
+    to_90 += spread([s / 1e6 if s else None for s in r90["steps"]], "{:.2f}", " M")
+    if r90["never"]:
+        to_90 += f"; {r90['never']} of {len(results)} never"
+    seeds = r90["seeds"]
+    cell = f"`{r90['command']}`" + (f" (S = {', '.join(map(str, seeds))})" if len(results) > 1 else "")
+    success = spread([100 * b["trained"]["success_rate"] for b in by], "{:.0f}", " %")
     b, r = by[0]["model-based"], by[0]["random"]
     algo = config["algo"].upper() + (" + HER" if config["hyperparams"].get("her") else "")
     return (
         f"| `{config['env']}` | {algo} | {config.get('n_envs', 1)} | {config['timesteps']:,} | {len(results)} "
-        f"| **{success}** | {to_90} | {_spread([res['wall_seconds'] / 60 for res in results], '{:.1f}', ' min')} "
+        f"| **{success}** | {to_90} | {spread([res['wall_seconds'] / 60 for res in results], '{:.1f}', ' min')} "
         f"| {100 * b['success_rate']:.0f} % | {100 * r['success_rate']:.0f} % | {cell} |"
     )
 

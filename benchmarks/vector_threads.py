@@ -1,13 +1,13 @@
 """Native vector-env throughput, quiet and contended, on one thread, on all, and as the env chooses.
 
-    python benchmarks/vector_threads.py
+    python -m benchmarks.vector_threads
 
 Three conditions, each measured in this one run beside MuJoCo's Reacher-v5 in the same condition:
 *quiet* (nothing else running); *contended* (another process keeps one core busy, as a second training
 run or a build does); *torch* (each vector step followed by the forward pass of a [64, 64] policy on the
 batch in the same process, as an on-policy rollout does). Columns: ``threads=1`` (the serial build),
 ``threads=all`` (the parallel build on every usable CPU) and the env's own choice
-(:class:`mr_gym.symbolic.threads.ThreadChoice`, the default).
+(:class:`mr_gym.symbolic.jit.threads.ThreadChoice`, the default).
 """
 
 from __future__ import annotations
@@ -17,18 +17,11 @@ import subprocess
 import sys
 import time
 
-import gymnasium as gym
-import numpy as np
+from mr_gym.symbolic.jit.threads import usable_cpus
 
-from mr_gym import envs  # noqa: F401
-from mr_gym.symbolic.threads import usable_cpus
-
-try:
-    from benchmarks._timing import table
-    from benchmarks.envs_speed import single_steps_per_s
-except ImportError:
-    from _timing import table
-    from envs_speed import single_steps_per_s
+from . import fresh
+from .rates import single_steps_per_s, vector_rate
+from .timing import table
 
 CONDITIONS = ("quiet", "contended", "torch")
 
@@ -37,7 +30,7 @@ class Busy:
     """Another process keeping one core busy while the block runs."""
 
     def __enter__(self):
-        self.proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+        self.proc = subprocess.Popen([sys.executable, "-m", "benchmarks.fresh.busy"], cwd=fresh.ROOT)
         time.sleep(0.3)
         return self
 
@@ -63,30 +56,6 @@ def _policy():
             nets[n](torch.as_tensor(obs))
 
     return forward
-
-
-def vector_rate(env_id, num_envs, threads, seconds=1.5, policy=None) -> tuple[float, dict]:
-    """Steps per second of a native vector env over ``seconds`` (the mean: what a run gets) and its threads at
-    the end; timed after 0.3 s of warm-up and once every kernel's thread choice is made (each build compiled
-    and timed once)."""
-    kwargs = {} if threads == "auto" else {"threads": threads}
-    venv = gym.make_vec(env_id, num_envs=num_envs, **kwargs)
-    obs, _ = venv.reset(seed=0)
-    acts = np.random.default_rng(0).uniform(-1, 1, (num_envs, venv.single_action_space.shape[0])).astype(np.float32)
-    choices = venv.unwrapped.task.thread_choices.values()
-    t0 = time.perf_counter()  # compilation (the first call of each build), the thread choice's first timings
-    while (time.perf_counter() - t0 < 0.3 or not all(c.calibrated for c in choices)) and time.perf_counter() - t0 < 10:
-        obs = venv.step(acts)[0]
-    steps, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < seconds:
-        obs = venv.step(acts)[0]
-        if policy is not None:
-            policy(obs)
-        steps += 1
-    rate = steps * num_envs / (time.perf_counter() - t0)
-    chosen = venv.unwrapped.task.threads
-    venv.close()
-    return rate, chosen
 
 
 def run(env_ids=("mr/Reach2R-v0", "mr/ReachUR5-v0"), batches=(64, 256, 1024, 4096)) -> tuple[str, dict]:

@@ -20,16 +20,19 @@ import json
 import gymnasium as gym
 import numpy as np
 
+from mr_gym.registry import ENV_IDS
 from mr_gym.symbolic import vec_to_so3
+
+from .tasks.track import TrackTask
 
 __all__ = ["ComputedTorqueTracker", "RandomPolicy", "ResolvedRateReacher", "baseline_for", "evaluate", "main"]
 
 
-def _to_action(task, tau):
+def _to_action(physics, tau):
     """Torques to the env's scaled action (undoing the env's own gravity compensation)."""
-    if task.gravity_compensation:
-        tau = tau - task.model.gravity_forces(task.q[0])
-    return np.clip(tau / task.tau_limits, -1.0, 1.0).astype(np.float32)
+    if physics.gravity_compensation:
+        tau = tau - physics.model.gravity_forces(physics.q[0])
+    return np.clip(tau / physics.tau_limits, -1.0, 1.0).astype(np.float32)
 
 
 class ResolvedRateReacher:
@@ -40,16 +43,16 @@ class ResolvedRateReacher:
         self.kp, self.kv, self.lam = kp, kv, damping
 
     def __call__(self, obs=None):
-        t = self.task
+        task, t = self.task, self.task.physics
         q, qd = t.q[0], t.qd[0]
         T = t.model.fk(q)
         Js = t.model.jacobian_space(q)
         p = T[:3, 3]
         # the tip's velocity from the space twist (omega_s, v_s) = J_s qd: p_dot = v_s + omega_s x p (ch 5)
-        Jp = (Js[3:] - vec_to_so3(p) @ Js[:3])[t.dims]  # v_s - [p] omega_s
-        err = t.target[0] - T[t.dims, 3]
+        Jp = (Js[3:] - vec_to_so3(p) @ Js[:3])[task.dims]  # v_s - [p] omega_s
+        err = task.target[0] - T[task.dims, 3]
         v = self.kp * err
-        qd_des = Jp.T @ np.linalg.solve(Jp @ Jp.T + self.lam * np.eye(len(t.dims)), v)
+        qd_des = Jp.T @ np.linalg.solve(Jp @ Jp.T + self.lam * np.eye(len(task.dims)), v)
         scale = np.max(np.abs(qd_des) / (0.8 * t.qd_limits))
         if scale > 1:
             qd_des = qd_des / scale
@@ -66,16 +69,16 @@ class ComputedTorqueTracker:
     def __init__(self, env, kp: float = 100.0, ki: float = 10.0, kd: float = 20.0):
         self.task = env.unwrapped.task
         self.kp, self.ki, self.kd = kp, ki, kd
-        self.integral = np.zeros(self.task.n)
+        self.integral = np.zeros(self.task.physics.n)
         self._t = -1.0
 
     def __call__(self, obs=None):
-        t = self.task
+        t = self.task.physics
         if t.t[0] <= self._t:  # a new episode
             self.integral[:] = 0.0
         self._t = t.t[0]
         q, qd = t.q[0], t.qd[0]
-        q_ref, qd_ref, qdd_ref = (x[0] for x in t.reference())
+        q_ref, qd_ref, qdd_ref = (x[0] for x in self.task.reference())
         e = np.mod(q_ref - q + np.pi, 2 * np.pi) - np.pi
         ed = qd_ref - qd
         self.integral += e * t.dt
@@ -97,8 +100,6 @@ class RandomPolicy:
 
 def baseline_for(env):
     """The model-based controller for this env's task."""
-    from .track import TrackTask
-
     return ComputedTorqueTracker(env) if isinstance(env.unwrapped.task, TrackTask) else ResolvedRateReacher(env)
 
 
@@ -191,10 +192,8 @@ def table(rows) -> str:
 
 
 def main(argv=None):
-    from mr_gym import envs
-
     ap = argparse.ArgumentParser(description="Evaluate the model-based baselines and a random policy.")
-    ap.add_argument("--env", nargs="*", default=list(envs.ENV_IDS))
+    ap.add_argument("--env", nargs="*", default=list(ENV_IDS))
     ap.add_argument("--episodes", type=int, default=100)
     ap.add_argument("--json", help="also write the results here")
     args = ap.parse_args(argv)

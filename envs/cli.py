@@ -96,7 +96,7 @@ def _run(args) -> None:
 
         print(f"wrote {write_zoo_config(args.algo, args.out)}")
     else:
-        from .demo import main as demo
+        from mr_gym.demo import main as demo
 
         demo()
 

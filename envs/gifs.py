@@ -32,7 +32,7 @@ def episode_frames(env_id: str, seed: int = 0, every: int = 2, policy_factory=ba
         if t % every == 0:
             frames.append(env.render())
     env.close()
-    return frames, env.unwrapped.task.dt * every
+    return frames, env.unwrapped.task.physics.dt * every
 
 
 def write_gif(frames, path: Path, frame_seconds: float, size: int):

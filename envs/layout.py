@@ -46,6 +46,10 @@ class ObsLayout:
         """Where field ``name`` begins (what the kernels take)."""
         return self[name].start
 
+    def offsets(self, fields) -> np.ndarray:
+        """The start of each of ``fields``, in that order: a fused kernel's ``off`` argument."""
+        return np.array([self.start(f) for f in fields], dtype=np.int64)
+
     def span(self, first: str, last: str) -> slice:
         """The slice from the start of ``first`` to the end of ``last``."""
         return slice(self[first].start, self[last].stop)

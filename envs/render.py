@@ -23,11 +23,10 @@ def _home_points(robot: Robot) -> np.ndarray:
     prev = np.zeros(3)
     pts = []
     for i in range(robot.n):
-        w, v = robot.Slist[:3, i], robot.Slist[3:, i]
-        if np.linalg.norm(w) < 0.5:  # prismatic: its motion starts where the chain is
+        if not robot.is_revolute[i]:  # prismatic: its motion starts where the chain is
             pts.append(prev.copy())
             continue
-        q = np.cross(w, v)  # the axis point nearest the origin
+        w, q = robot.Slist[:3, i], robot.axis_point(i)  # the axis point nearest the origin
         prev = q + ((prev - q) @ w) * w
         pts.append(prev.copy())
     pts.append(robot.M[:3, 3].copy())

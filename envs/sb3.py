@@ -100,8 +100,12 @@ class SB3VecEnv(VecEnv):
         return list(self.venv.render())
 
     def _target(self, attr_name):
-        """An attribute of the vector env, else of the task it steps (``compute_reward``, ``dt``, ...)."""
-        return getattr(self.venv, attr_name) if hasattr(self.venv, attr_name) else getattr(self.venv.task, attr_name)
+        """An attribute of the vector env, else of the task it steps (``compute_reward``), else of the task's
+        physics (``dt``, ``robot``, ...)."""
+        for owner in (self.venv, self.venv.task, self.venv.task.physics):
+            if hasattr(owner, attr_name):
+                return getattr(owner, attr_name)
+        raise AttributeError(f"neither the vector env, its task nor its physics has {attr_name!r}")
 
     def get_attr(self, attr_name, indices=None):
         return [self._target(attr_name)] * len(self._indices(indices))

@@ -13,6 +13,10 @@ What differs from CleanRL's script, which targets Gymnasium 0.29:
    (0.29: a list of dicts): ``final_info["is_success"][ended]``.
 
 No observation or reward normalisation is needed: the observations are bounded and scaled by the env.
+
+The defaults are ``mr-gym train``'s tuned PPO for the chosen env (``envs/hyperparams.toml``, read by
+:func:`mr_gym.envs.training.load_hyperparams`): arms, rollout length, learning rate, discount, GAE lambda,
+epochs, minibatches (samples a rollout over ``batch_size``), clip range, network and the step budget.
 """
 
 from __future__ import annotations
@@ -27,22 +31,27 @@ from gymnasium.vector import AutoresetMode
 from torch import nn
 from torch.distributions.normal import Normal
 
-import mr_gym  # noqa: F401 - registers the ids
+from mr_gym.envs.training import load_hyperparams, tuned_run  # importing mr_gym registers the ids
 
 
 def parse_args(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--env-id", default="mr/Reach2R-v0")
+    first = argparse.ArgumentParser(add_help=False)
+    first.add_argument("--env-id", default="mr/Reach2R-v0")
+    env_id = first.parse_known_args(argv)[0].env_id
+    hp, run = load_hyperparams(env_id, "ppo"), tuned_run(env_id, "ppo")
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], parents=[first])
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--total-timesteps", type=int, default=1_500_000)
-    ap.add_argument("--num-envs", type=int, default=256)
-    ap.add_argument("--num-steps", type=int, default=32, help="steps per env per rollout")
-    ap.add_argument("--learning-rate", type=float, default=1e-3)
-    ap.add_argument("--gamma", type=float, default=0.95)
-    ap.add_argument("--gae-lambda", type=float, default=0.95)
-    ap.add_argument("--num-minibatches", type=int, default=4)
-    ap.add_argument("--update-epochs", type=int, default=5)
-    ap.add_argument("--clip-coef", type=float, default=0.2)
+    ap.add_argument("--total-timesteps", type=int, default=run["timesteps"])
+    ap.add_argument("--num-envs", type=int, default=run["n_envs"])
+    ap.add_argument("--num-steps", type=int, default=hp["n_steps"], help="steps per env per rollout")
+    ap.add_argument("--learning-rate", type=float, default=hp["learning_rate"])
+    ap.add_argument("--gamma", type=float, default=hp["gamma"])
+    ap.add_argument("--gae-lambda", type=float, default=hp["gae_lambda"])
+    minibatches = max(1, run["n_envs"] * hp["n_steps"] // hp["batch_size"])
+    ap.add_argument("--num-minibatches", type=int, default=minibatches)
+    ap.add_argument("--update-epochs", type=int, default=hp["n_epochs"])
+    ap.add_argument("--clip-coef", type=float, default=hp["clip_range"])
+    ap.add_argument("--net-arch", type=int, nargs="+", default=hp["net_arch"], help="hidden layer sizes")
     ap.add_argument("--vf-coef", type=float, default=0.5)
     ap.add_argument("--max-grad-norm", type=float, default=0.5)
     ap.add_argument("--eval-episodes", type=int, default=100)
@@ -57,11 +66,20 @@ def layer(i, o, std=2**0.5):
     return lin
 
 
+def mlp(n_in, hidden, n_out, out_std):
+    """Tanh layers of the ``hidden`` sizes, then a linear output layer (orthogonal initialisation, as CleanRL)."""
+    layers, width = [], n_in
+    for h in hidden:
+        layers += [layer(width, h), nn.Tanh()]
+        width = h
+    return nn.Sequential(*layers, layer(width, n_out, out_std))
+
+
 class Agent(nn.Module):
-    def __init__(self, n_obs, n_act):
+    def __init__(self, n_obs, n_act, hidden=(64, 64)):
         super().__init__()
-        self.critic = nn.Sequential(layer(n_obs, 64), nn.Tanh(), layer(64, 64), nn.Tanh(), layer(64, 1, 1.0))
-        self.actor_mean = nn.Sequential(layer(n_obs, 64), nn.Tanh(), layer(64, 64), nn.Tanh(), layer(64, n_act, 0.01))
+        self.critic = mlp(n_obs, hidden, 1, 1.0)
+        self.actor_mean = mlp(n_obs, hidden, n_act, 0.01)
         self.actor_logstd = nn.Parameter(torch.zeros(1, n_act))
 
     def value(self, x):
@@ -98,7 +116,7 @@ def main(argv=None):
     envs = gym.make_vec(args.env_id, num_envs=args.num_envs, vectorization_mode="vector_entry_point",
                         autoreset_mode=AutoresetMode.SAME_STEP)  # fmt: skip
     n_obs, n_act = envs.single_observation_space.shape[0], envs.single_action_space.shape[0]
-    agent = Agent(n_obs, n_act)
+    agent = Agent(n_obs, n_act, args.net_arch)
     optimizer = torch.optim.Adam(agent.parameters(), lr=args.learning_rate, eps=1e-5)
     S, N = args.num_steps, args.num_envs
     batch = S * N

@@ -29,16 +29,26 @@ import numpy as np
 
 
 def parse_args(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--env", default="mr/Reach2R-v0")
+    """The defaults are ``mr-gym train``'s tuned PPO for ``--env`` (``envs/hyperparams.toml``)."""
+    from mr_gym.envs.training import load_hyperparams, tuned_run
+
+    first = argparse.ArgumentParser(add_help=False)
+    first.add_argument("--env", default="mr/Reach2R-v0")
+    env_id = first.parse_known_args(argv)[0].env.split(":")[-1]
+    hp, run = load_hyperparams(env_id, "ppo"), tuned_run(env_id, "ppo")
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], parents=[first])
     ap.add_argument("--env-runners", type=int, default=2)
-    ap.add_argument("--envs-per-runner", type=int, default=256)
+    ap.add_argument("--envs-per-runner", type=int, default=run["n_envs"])
     ap.add_argument("--iterations", type=int, default=40)
-    ap.add_argument("--train-batch", type=int, default=8192, help="samples an iteration, over all runners")
-    ap.add_argument("--minibatch", type=int, default=2048)
-    ap.add_argument("--epochs", type=int, default=5)
-    ap.add_argument("--lr", type=float, default=1e-3)
-    ap.add_argument("--gamma", type=float, default=0.95)
+    ap.add_argument("--train-batch", type=int, default=run["n_envs"] * hp["n_steps"],
+                    help="samples an iteration, over all runners")  # fmt: skip
+    ap.add_argument("--minibatch", type=int, default=hp["batch_size"])
+    ap.add_argument("--epochs", type=int, default=hp["n_epochs"])
+    ap.add_argument("--lr", type=float, default=hp["learning_rate"])
+    ap.add_argument("--gamma", type=float, default=hp["gamma"])
+    ap.add_argument("--gae-lambda", type=float, default=hp["gae_lambda"])
+    ap.add_argument("--clip", type=float, default=hp["clip_range"])
+    ap.add_argument("--net-arch", type=int, nargs="+", default=hp["net_arch"], help="hidden layer sizes")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--eval-episodes", type=int, default=100)
     ap.add_argument("--address", default=os.environ.get("RAY_ADDRESS"), help="a Ray cluster (default: local)")
@@ -65,13 +75,13 @@ def build(args):
         .training(
             lr=args.lr,
             gamma=args.gamma,
-            lambda_=0.95,
+            lambda_=args.gae_lambda,
             train_batch_size_per_learner=args.train_batch,
             minibatch_size=args.minibatch,
             num_epochs=args.epochs,
-            clip_param=0.2,
+            clip_param=args.clip,
         )
-        .rl_module(model_config=DefaultModelConfig(fcnet_hiddens=[64, 64], fcnet_activation="tanh"))
+        .rl_module(model_config=DefaultModelConfig(fcnet_hiddens=list(args.net_arch), fcnet_activation="tanh"))
         .debugging(seed=args.seed)
     )
 

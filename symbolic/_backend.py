@@ -4,8 +4,8 @@ Every formula in :mod:`mr_gym.symbolic` is written once, against the small names
 returned by :func:`backend_of`. NumPy input gives NumPy output (1-D arrays for
 vectors, like the Modern Robotics library); SymPy input gives SymPy ``Matrix``
 output (column matrices for vectors); SymEngine input gives SymEngine
-matrices (used internally by :func:`symbolic.derive` because it is ~100x
-faster than SymPy on the UR5's expression trees).
+matrices (used internally by :func:`mr_gym.symbolic.derive`: much faster than
+SymPy on large expression trees).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ __all__ = ["NUMPY", "SYMENGINE", "backend_of", "is_symbolic", "sympy_backend"]
 
 def _is_sympy(x) -> bool:
     # SymPy is imported only by code that makes SymPy objects, so an argument can only be
-    # one if SymPy is loaded: ``import symbolic`` stays fast for purely numeric users.
+    # one if SymPy is loaded: ``import mr_gym.symbolic`` stays fast for purely numeric users.
     sp = sys.modules.get("sympy")
     return sp is not None and isinstance(x, (sp.MatrixBase, sp.Basic))
 

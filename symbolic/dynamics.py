@@ -13,8 +13,8 @@ Two independent routes to the same joint torques:
   are the Modern Robotics library's (``InverseDynamics``, ``MassMatrix``, ...),
   numeric or symbolic.
 
-``derive`` works in SymEngine (the UR5's expressions take seconds instead of
-minutes) and hands out SymPy matrices.
+``derive`` works in SymEngine (:class:`SymEngineFace`, much faster than SymPy on
+large expression trees) and hands out SymPy matrices (:class:`Derivation`).
 """
 
 from __future__ import annotations
@@ -180,24 +180,23 @@ def _to_sympy(x):
     return sp.Matrix(x) if isinstance(x, se.DenseMatrix) else sp.sympify(x)
 
 
-class Derivation:
-    """The symbolic model of one robot: kinematics and Lagrangian dynamics.
+class SymEngineFace:
+    """A robot's kinematics and Lagrangian dynamics as SymEngine objects (what the compiler prints), each computed
+    on first use; :class:`Derivation` hands the same quantities out as SymPy.
 
-    Every attribute is computed on first use (SymEngine inside) and returned as
-    SymPy. Symbols: ``q`` (``theta_i``), ``qd`` (``thetadot_i``), ``qdd``.
+    ``q``, ``qd``, ``qdd`` (symbol columns ``theta_i``, ``thetadot_i``, ``thetaddot_i``), ``T``, ``Js``, ``Jb``,
+    ``M`` (matrices), ``dM`` and ``Gamma`` (nested lists), ``g``, ``U``, ``K``, ``C``, ``c`` (Lagrangian),
+    ``tau_newton_euler``, ``c_newton_euler``, ``bias_newton_euler`` (recursive Newton-Euler), ``link_frames``,
+    ``link_jacobians``, ``euler_lagrange``.
     """
 
     def __init__(self, robot: Robot, progress: bool = False):
-        if not isinstance(robot, Robot):
-            raise ValueError(f"robot must be a mr_gym.symbolic.robots.Robot; got {type(robot).__name__}")
         self.robot = robot
-        self.n = robot.n
+        self.n = n = robot.n
         self.progress = progress
-        n = self.n
-        self._q = se.Matrix([se.Symbol(f"theta_{i + 1}") for i in range(n)])
-        self._qd = se.Matrix([se.Symbol(f"thetadot_{i + 1}") for i in range(n)])
-        self._qdd = se.Matrix([se.Symbol(f"thetaddot_{i + 1}") for i in range(n)])
-        self.q, self.qd, self.qdd = (_to_sympy(v) for v in (self._q, self._qd, self._qdd))
+        self.q = se.Matrix([se.Symbol(f"theta_{i + 1}") for i in range(n)])
+        self.qd = se.Matrix([se.Symbol(f"thetadot_{i + 1}") for i in range(n)])
+        self.qdd = se.Matrix([se.Symbol(f"thetaddot_{i + 1}") for i in range(n)])
 
     def _step(self, what):
         if self.progress:
@@ -207,7 +206,7 @@ class Derivation:
 
     # ----- kinematics (SymEngine)
     @cached_property
-    def _link_frames(self):
+    def link_frames(self):
         """``T_{0i}(q) = e^{[S1]q1} ... e^{[Si]qi} M_{0i}`` for each link (ch 4)."""
         self._step("link frames T_0i(q)")
         r = self.robot
@@ -215,27 +214,27 @@ class Derivation:
         P = se.eye(4)
         frames = []
         for i, M0i in enumerate(r.link_frames_home):
-            P = P * matrix_exp6(vec_to_se3(S[:, i] * self._q[i]))
+            P = P * matrix_exp6(vec_to_se3(S[:, i] * self.q[i]))
             frames.append(P * SYMENGINE.mat(M0i, (4, 4), "M0i"))
         return frames
 
     @cached_property
-    def _T(self):
+    def T(self):
         return fkin_space(
-            SYMENGINE.mat(self.robot.M, (4, 4), "M"), SYMENGINE.mat(self.robot.Slist, (6, self.n), "S"), self._q
+            SYMENGINE.mat(self.robot.M, (4, 4), "M"), SYMENGINE.mat(self.robot.Slist, (6, self.n), "S"), self.q
         )
 
     @cached_property
-    def _Js(self):
+    def Js(self):
         self._step("space Jacobian J_s(q)")
-        return jacobian_space(SYMENGINE.mat(self.robot.Slist, (6, self.n), "S"), self._q)
+        return jacobian_space(SYMENGINE.mat(self.robot.Slist, (6, self.n), "S"), self.q)
 
     @cached_property
-    def _Jb(self):
-        return transform_twist(trans_inv(self._T), self._Js)  # J_b = Ad_{T_bs} J_s (ch 5, eq 5.22)
+    def Jb(self):
+        return transform_twist(trans_inv(self.T), self.Js)  # J_b = Ad_{T_bs} J_s (ch 5, eq 5.22)
 
     @cached_property
-    def _link_jacobians(self):
+    def link_jacobians(self):
         """Body Jacobian of each link frame, built outwards in the links' own frames (ch 5.1.3, 8.3):
         ``J_i = [Ad_{T_{i,i-1}} J_{i-1} | A_i | 0]`` with ``A_i = Ad_{M_{0i}^{-1}} S_i`` and
         ``T_{i,i-1} = e^{-[A_i] q_i} M_{i-1,i}^{-1}``.
@@ -252,7 +251,7 @@ class Derivation:
         for i, M0i in enumerate(r.link_frames_home):
             A = adjoint(trans_inv(SYMENGINE.mat(M0i, (4, 4), "M0i"))) * S[:, i]
             Mprev = SYMENGINE.mat(r.Mlist[i], (4, 4), "Mlist")
-            T_back = matrix_exp6(vec_to_se3(A * -self._q[i])) * trans_inv(Mprev)  # T_{i,i-1}
+            T_back = matrix_exp6(vec_to_se3(A * -self.q[i])) * trans_inv(Mprev)  # T_{i,i-1}
             cols = A if J is None else transform_twist(T_back, J).row_join(A)
             J = cols
             full = cols if i + 1 == self.n else cols.row_join(se.zeros(6, self.n - i - 1))
@@ -261,12 +260,12 @@ class Derivation:
 
     # ----- dynamics (SymEngine)
     @cached_property
-    def _M(self):
+    def M(self):
         """``M(q) = sum_i J_i^T G_i J_i`` (ch 8, eq 8.55)."""
         self._step("mass matrix M(q) = sum J_i^T G_i J_i")
         n = self.n
         Mm = se.zeros(n, n)
-        for Ji, G in zip(self._link_jacobians, self.robot.Glist, strict=True):
+        for Ji, G in zip(self.link_jacobians, self.robot.Glist, strict=True):
             GJ = SYMENGINE.mat(G, (6, 6), "G") * Ji
             Mm = Mm + Ji.T * GJ
         # exact symmetry: the upper triangle, mirrored. Not expanded: without trigonometric
@@ -274,21 +273,21 @@ class Derivation:
         return _matrix(n, n, lambda i, j: Mm[min(i, j), max(i, j)])
 
     @cached_property
-    def _U(self):
+    def U(self):
         """Potential energy ``U(q) = -sum_i m_i g . p_i(q)`` of the links' centres of mass."""
         g = self.robot.gravity
         U = se.Integer(0)
-        for m, T in zip(self.robot.masses, self._link_frames, strict=True):
+        for m, T in zip(self.robot.masses, self.link_frames, strict=True):
             U = U - SYMENGINE.exact(float(m)) * sum(SYMENGINE.exact(float(g[k])) * T[k, 3] for k in range(3))
         return U
 
     @cached_property
-    def _g(self):
+    def g(self):
         """``g(q) = dU/dq`` (ch 8, eq 8.1)."""
-        return se.Matrix([self._U.diff(qi) for qi in self._q])
+        return se.Matrix([self.U.diff(qi) for qi in self.q])
 
     @cached_property
-    def _dM(self):
+    def dM(self):
         """``dM_ij/dq_k`` as a nested list ``[k][i][j]``."""
         self._step("derivatives dM/dq_k")
         n = self.n
@@ -297,15 +296,15 @@ class Derivation:
             Dk = [[None] * n for _ in range(n)]
             for i in range(n):
                 for j in range(i, n):
-                    Dk[i][j] = Dk[j][i] = self._M[i, j].diff(self._q[k])
+                    Dk[i][j] = Dk[j][i] = self.M[i, j].diff(self.q[k])
             out.append(Dk)
         return out
 
     @cached_property
-    def _Gamma(self):
+    def Gamma(self):
         """Christoffel symbols ``Gamma_ijk = 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i)`` (ch 8, eq 8.9), ``[i][j][k]``."""
         self._step("Christoffel symbols Gamma_ijk")
-        n, dM = self.n, self._dM
+        n, dM = self.n, self.dM
         G = [[[None] * n for _ in range(n)] for _ in range(n)]
         for i in range(n):
             for j in range(n):
@@ -314,50 +313,51 @@ class Derivation:
         return G
 
     @cached_property
-    def _C(self):
+    def C(self):
         """Coriolis matrix ``C_ij(q, qd) = sum_k Gamma_ijk qd_k`` (ch 8, eq 8.10)."""
         n = self.n
-        return _matrix(n, n, lambda i, j: sum(self._Gamma[i][j][k] * self._qd[k] for k in range(n)))
+        return _matrix(n, n, lambda i, j: sum(self.Gamma[i][j][k] * self.qd[k] for k in range(n)))
 
     @cached_property
-    def _c(self):
+    def c(self):
         """``c(q, qd) = C(q, qd) qd = qd^T Gamma(q) qd``."""
-        return self._C * self._qd
+        return self.C * self.qd
 
     @cached_property
-    def _K(self):
-        return (self._qd.T * self._M * self._qd)[0, 0] / 2
+    def K(self):
+        return (self.qd.T * self.M * self.qd)[0, 0] / 2
 
     @cached_property
-    def _tau_newton_euler(self):
+    def tau_newton_euler(self):
         self._step("recursive Newton-Euler tau(q, qd, qdd)")
         r = self.robot
-        return inverse_dynamics(self._q, self._qd, self._qdd, r.gravity, [0] * 6, r.Mlist, r.Glist, r.Slist)
+        return inverse_dynamics(self.q, self.qd, self.qdd, r.gravity, [0] * 6, r.Mlist, r.Glist, r.Slist)
 
     @cached_property
-    def _c_newton_euler(self):
+    def c_newton_euler(self):
         """``c(q, qd)`` by Newton-Euler: the torques with ``qdd = 0`` and no gravity."""
         r = self.robot
-        return inverse_dynamics(self._q, self._qd, [0] * self.n, [0, 0, 0], [0] * 6, r.Mlist, r.Glist, r.Slist)
+        return inverse_dynamics(self.q, self.qd, [0] * self.n, [0, 0, 0], [0] * 6, r.Mlist, r.Glist, r.Slist)
 
     @cached_property
-    def _bias_newton_euler(self):
-        """``h(q, qd) = c(q, qd) + g(q)`` by Newton-Euler with ``qdd = 0`` (computed afresh: substituting
-        ``qdd = 0`` into the full torques gives the same expressions in a form CSE takes minutes over)."""
+    def bias_newton_euler(self):
+        """``h(q, qd) = c(q, qd) + g(q)`` by Newton-Euler with ``qdd = 0`` (computed afresh, not by substituting
+        ``qdd = 0`` into the full torques: the same expressions, in a form common-subexpression elimination
+        handles far worse)."""
         r = self.robot
-        return inverse_dynamics(self._q, self._qd, [0] * self.n, r.gravity, [0] * 6, r.Mlist, r.Glist, r.Slist)
+        return inverse_dynamics(self.q, self.qd, [0] * self.n, r.gravity, [0] * 6, r.Mlist, r.Glist, r.Slist)
 
     @cached_property
-    def _euler_lagrange(self):
+    def euler_lagrange(self):
         """``tau = d/dt (dL/dqd) - dL/dq`` with the time derivative by the chain rule (ch 8, eq 8.3).
 
-        This differentiates the whole Lagrangian: instant for up to 3 joints, but for
-        the UR5 it takes minutes and gigabytes. :meth:`equations_of_motion` gives
-        the same torques from ``M``, ``Gamma`` and ``g`` at a fraction of the cost.
+        This differentiates the whole Lagrangian, whose size grows steeply with the joint count;
+        :meth:`Derivation.equations_of_motion` gives the same torques from ``M``, ``Gamma`` and ``g`` at a
+        fraction of the cost.
         """
         self._step("Euler-Lagrange equations")
-        L = self._K - self._U
-        q, qd, qdd = self._q, self._qd, self._qdd
+        L = self.K - self.U
+        q, qd, qdd = self.q, self.qd, self.qdd
         dL_dqd = [L.diff(v) for v in qd]
         return se.Matrix(
             [
@@ -366,30 +366,50 @@ class Derivation:
             ]
         )
 
+
+class Derivation:
+    """The symbolic model of one robot: kinematics and Lagrangian dynamics.
+
+    Every attribute is computed on first use (SymEngine inside: :attr:`symengine`) and returned as
+    SymPy. Symbols: ``q`` (``theta_i``), ``qd`` (``thetadot_i``), ``qdd``.
+    """
+
+    def __init__(self, robot: Robot, progress: bool = False):
+        if not isinstance(robot, Robot):
+            raise ValueError(f"robot must be a mr_gym.symbolic.robots.Robot; got {type(robot).__name__}")
+        self.robot = robot
+        self.n = robot.n
+        self.progress = progress
+        #: the same quantities as SymEngine objects (what the compiler prints), without the conversion to SymPy
+        self.symengine = SymEngineFace(robot, progress)
+        self.q, self.qd, self.qdd = (_to_sympy(v) for v in (self.symengine.q, self.symengine.qd, self.symengine.qdd))
+
     # ----- the public SymPy face
-    T = property(lambda self: _to_sympy(self._T), doc="End-effector pose ``T(q)`` (ch 4, eq 4.14).")
-    Js = property(lambda self: _to_sympy(self._Js), doc="Space Jacobian ``J_s(q)`` (ch 5, eq 5.11).")
-    Jb = property(lambda self: _to_sympy(self._Jb), doc="Body Jacobian ``J_b(q)`` (ch 5, eq 5.18).")
-    link_frames = property(lambda self: [_to_sympy(T) for T in self._link_frames], doc="``T_{0i}(q)``.")
+    T = property(lambda self: _to_sympy(self.symengine.T), doc="End-effector pose ``T(q)`` (ch 4, eq 4.14).")
+    Js = property(lambda self: _to_sympy(self.symengine.Js), doc="Space Jacobian ``J_s(q)`` (ch 5, eq 5.11).")
+    Jb = property(lambda self: _to_sympy(self.symengine.Jb), doc="Body Jacobian ``J_b(q)`` (ch 5, eq 5.18).")
+    link_frames = property(lambda self: [_to_sympy(T) for T in self.symengine.link_frames], doc="``T_{0i}(q)``.")
     link_jacobians = property(
-        lambda self: [_to_sympy(J) for J in self._link_jacobians], doc="Body Jacobian of each link."
+        lambda self: [_to_sympy(J) for J in self.symengine.link_jacobians], doc="Body Jacobian of each link."
     )
-    M = property(lambda self: _to_sympy(self._M), doc="Mass matrix ``M(q)``.")
-    g = property(lambda self: _to_sympy(self._g), doc="Gravity torques ``g(q) = dU/dq``.")
-    C = property(lambda self: _to_sympy(self._C), doc="Coriolis matrix ``C(q, qd)``.")
-    c = property(lambda self: _to_sympy(self._c), doc="Velocity-product torques ``c(q, qd) = C qd``.")
-    kinetic_energy = property(lambda self: _to_sympy(self._K), doc="``K = 1/2 qd^T M(q) qd`` (ch 8, eq 8.54).")
-    potential_energy = property(lambda self: _to_sympy(self._U), doc="``U(q)``.")
-    lagrangian = property(lambda self: _to_sympy(self._K - self._U), doc="``L = K - U`` (ch 8, eq 8.2).")
-    euler_lagrange = property(lambda self: _to_sympy(self._euler_lagrange), doc="``d/dt dL/dqd - dL/dq``.")
-    tau_newton_euler = property(lambda self: _to_sympy(self._tau_newton_euler), doc="``tau`` by Newton-Euler.")
+    M = property(lambda self: _to_sympy(self.symengine.M), doc="Mass matrix ``M(q)``.")
+    g = property(lambda self: _to_sympy(self.symengine.g), doc="Gravity torques ``g(q) = dU/dq``.")
+    C = property(lambda self: _to_sympy(self.symengine.C), doc="Coriolis matrix ``C(q, qd)``.")
+    c = property(lambda self: _to_sympy(self.symengine.c), doc="Velocity-product torques ``c(q, qd) = C qd``.")
+    kinetic_energy = property(lambda self: _to_sympy(self.symengine.K), doc="``K = 1/2 qd^T M(q) qd`` (ch 8, eq 8.54).")
+    potential_energy = property(lambda self: _to_sympy(self.symengine.U), doc="``U(q)``.")
+    lagrangian = property(
+        lambda self: _to_sympy(self.symengine.K - self.symengine.U), doc="``L = K - U`` (ch 8, eq 8.2)."
+    )
+    euler_lagrange = property(lambda self: _to_sympy(self.symengine.euler_lagrange), doc="``d/dt dL/dqd - dL/dq``.")
+    tau_newton_euler = property(lambda self: _to_sympy(self.symengine.tau_newton_euler), doc="``tau`` by Newton-Euler.")
 
     @property
     def Gamma(self):
         """Christoffel symbols as a SymPy ``Array`` of shape ``(n, n, n)``, ``Gamma[i, j, k]``."""
         import sympy as sp
 
-        return sp.Array([[[sp.sympify(e) for e in row] for row in plane] for plane in self._Gamma])
+        return sp.Array([[[sp.sympify(e) for e in row] for row in plane] for plane in self.symengine.Gamma])
 
     def equations_of_motion(self, form: str = "christoffel"):
         """``tau`` as the sheet writes it (ch 8): ``"c"`` eq 0.2 ``M qdd + c + dU/dq``,
@@ -397,14 +417,15 @@ class Derivation:
 
         Returns a SymPy column; the forms are equal, term by term.
         """
+        s = self.symengine
         if form == "c":
-            e = self._M * self._qdd + self._c + self._g
+            e = s.M * s.qdd + s.c + s.g
         elif form == "coriolis":
-            e = self._M * self._qdd + self._C * self._qd + self._g
+            e = s.M * s.qdd + s.C * s.qd + s.g
         elif form == "christoffel":
-            n, G, qd = self.n, self._Gamma, self._qd
+            n, G, qd = self.n, s.Gamma, s.qd
             quad = se.Matrix([sum(qd[j] * G[i][j][k] * qd[k] for j in range(n) for k in range(n)) for i in range(n)])
-            e = self._M * self._qdd + quad + self._g
+            e = s.M * s.qdd + quad + s.g
         else:
             raise ValueError(f"form must be 'c', 'coriolis' or 'christoffel'; got {form!r}")
         return _to_sympy(e)
@@ -417,34 +438,6 @@ class Derivation:
         if self.n <= 3:
             e = sp.simplify(e) if not isinstance(e, sp.NDimArray) else e.applyfunc(sp.simplify)
         return sp.latex(e)
-
-    @property
-    def symengine(self) -> SymEngineFace:
-        """The same quantities as SymEngine objects (what the compiler prints), without the conversion to SymPy."""
-        return SymEngineFace(self)
-
-
-class SymEngineFace:
-    """A :class:`Derivation`'s quantities as SymEngine objects (``d.symengine.M``, ...), each computed on first use.
-
-    ``q``, ``qd``, ``qdd`` (symbol columns), ``T``, ``Js``, ``Jb``, ``M`` (matrices), ``Gamma``
-    (nested lists ``[i][j][k]``), ``g``, ``U``, ``K``, ``C``, ``c`` (Lagrangian), ``tau_newton_euler`` and
-    ``c_newton_euler``, ``bias_newton_euler`` (recursive Newton-Euler), ``link_frames``, ``link_jacobians``, ``euler_lagrange``.
-    """
-
-    _NAMES = ("q", "qd", "qdd", "T", "Js", "Jb", "M", "Gamma", "g", "U", "K", "C", "c", "tau_newton_euler",
-              "c_newton_euler", "bias_newton_euler", "link_frames", "link_jacobians", "euler_lagrange")  # fmt: skip
-
-    def __init__(self, derivation: Derivation):
-        self._d = derivation
-
-    def __getattr__(self, name):
-        if name not in SymEngineFace._NAMES:
-            raise AttributeError(f"a derivation has no {name!r}; it has {', '.join(SymEngineFace._NAMES)}")
-        return getattr(self._d, "_" + name)
-
-    def __dir__(self):
-        return list(SymEngineFace._NAMES)
 
 
 def derive(robot: Robot, progress: bool = False) -> Derivation:

@@ -183,3 +183,37 @@ def test_kernels_are_a_documented_attribute(ur5_model):
     np.testing.assert_array_equal(T, ur5_model.fk(np.zeros(6)))
     with pytest.raises(KeyError, match="no kernel 'nope'"):
         k["nope"]
+
+
+# A child process: a native vector env of 128 planar 2R arms (the parallel builds too) stepped 20 times.
+VECTOR_CHILD = """
+import gymnasium as gym, numpy as np, sys
+v = gym.make_vec("mr_gym:mr/Reach2R-v0", num_envs=128, threads=None)
+v.reset(seed=0)
+a = np.full((128, 2), 0.3, np.float32)
+p = v.unwrapped.task.physics
+for k in sorted(p.thread_choices["physics"].builds):  # every build of every fused kernel, serial and parallel
+    p.thread_choices["physics"].builds[k](p.q, p.qd, p.a, p.tau_limits, p.qd_limits, p.damping.copy(), p.wrap,
+                                          p.q_limits, p.dt, 1, 0, False, False, p.unstable, p.at_limit)
+for _ in range(20):
+    obs = v.step(a)[0]
+sys.stdout.write(obs.tobytes().hex())
+"""
+
+
+def test_a_warm_process_loads_the_fused_env_kernels_instead_of_compiling(tmp_path):
+    """The envs' fused step (:mod:`mr_gym.envs.fused`, serial and parallel builds) is generated beside the model
+    and cached by numba: a fresh process with a warm cache compiles nothing and computes the same numbers."""
+    env = dict(os.environ, MR_GYM_CACHE=str(tmp_path))
+    runs = [
+        subprocess.run([sys.executable, "-c", VECTOR_CHILD], env=env, cwd=tmp_path, capture_output=True, text=True,
+                       timeout=600)  # fmt: skip
+        for _ in range(2)
+    ]
+    assert all(r.returncode == 0 for r in runs), [r.stderr for r in runs]
+    cold, warm = runs
+    assert "writing fused.py" in cold.stderr and "numba compiled physics_parallel" in cold.stderr
+    assert "writing" not in warm.stderr and "numba compiled" not in warm.stderr, warm.stderr
+    assert "NumbaWarning" not in cold.stderr  # every kernel could be cached
+    assert cold.stdout == warm.stdout
+    assert len(list(tmp_path.glob("mr_model_planar_2r*_fused_*.py"))) == 1

@@ -11,7 +11,7 @@ import sympy as sp
 
 import mr_gym.symbolic as S
 from mr_gym.symbolic import robots
-from mr_gym.symbolic.interop import to_pinocchio
+from mr_gym.symbolic.robots.interop import to_pinocchio
 from tests.conftest import rk4
 
 

@@ -62,8 +62,8 @@ def test_seeded_determinism_and_pickling(env_id):
     env.step(env.action_space.sample())
     for clone in (pickle.loads(pickle.dumps(env)), copy.deepcopy(env)):
         act = np.full(env.action_space.shape, 0.3, np.float32)
-        o1 = env.unwrapped.task.q.copy()
-        np.testing.assert_array_equal(clone.unwrapped.task.q, o1)
+        o1 = env.unwrapped.task.physics.q.copy()
+        np.testing.assert_array_equal(clone.unwrapped.task.physics.q, o1)
         np.testing.assert_array_equal(_flat(clone.step(act)[0]), _flat(copy.deepcopy(env).step(act)[0]))
 
 
@@ -140,7 +140,7 @@ def test_vector_env_seeds_and_modes_are_checked():
 
 def test_parallel_batches_equal_serial_ones():
     """Batches of 64 or more run on all threads; every arm's numbers are the serial ones."""
-    from mr_gym.envs.kernels import PARALLEL_MIN_BATCH
+    from mr_gym.envs.physics import PARALLEL_MIN_BATCH
 
     n = PARALLEL_MIN_BATCH + 8
     big = gym.make_vec("mr/ReachUR5-v0", num_envs=n)
@@ -160,7 +160,7 @@ def test_env_physics_is_the_compiled_model():
     h = c + g: (M + h B) qdd = tau - h - B qd, then qd += h qdd, q += h qd (so M (qd' - qd) = h (tau - h - B qd'))."""
     env = gym.make("mr/Reach3R-v0").unwrapped
     env.reset(seed=0, options={"qd": [1.0, -2.0, 3.0]})
-    t = env.task
+    t = env.task.physics
     q, qd = t.q[0].copy(), t.qd[0].copy()
     a = np.array([0.3, -0.5, 0.8], np.float32)
     env.step(a)
@@ -174,22 +174,22 @@ def test_env_physics_is_the_compiled_model():
     np.testing.assert_allclose(t.qd[0], np.clip(qd, -t.qd_limits, t.qd_limits), atol=1e-12)
     np.testing.assert_allclose(t.q[0], np.mod(q + np.pi, 2 * np.pi) - np.pi, atol=1e-12)
     # the observation's tip is the model's forward kinematics
-    obs = t.observe()[0]
-    np.testing.assert_allclose(obs[t.layout["tip"]], t.model.fk(t.q[0])[:2, 3], atol=1e-6)
+    obs = env.task.observe()[0]
+    np.testing.assert_allclose(obs[env.task.layout["tip"]], t.model.fk(t.q[0])[:2, 3], atol=1e-6)
 
 
 def test_rk4_option_and_gravity_compensation():
     env = gym.make("mr/ReachUR5-v0", integrator="rk4", gravity_compensation=True).unwrapped
     env.reset(seed=1)
-    q0 = env.task.q[0].copy()
+    q0 = env.task.physics.q[0].copy()
     for _ in range(50):  # zero action: gravity compensated, damped -> the arm stays put
         env.step(np.zeros(6, np.float32))
-    np.testing.assert_allclose(env.task.q[0], q0, atol=1e-6)
+    np.testing.assert_allclose(env.task.physics.q[0], q0, atol=1e-6)
     env2 = gym.make("mr/ReachUR5-v0").unwrapped
     env2.reset(seed=1)
     for _ in range(50):
         env2.step(np.zeros(6, np.float32))
-    assert np.abs(env2.task.q[0] - q0).max() > 0.1  # without compensation it falls
+    assert np.abs(env2.task.physics.q[0] - q0).max() > 0.1  # without compensation it falls
 
 
 @pytest.mark.parametrize("env_id", ["mr/Reach2R-v0", "mr/Reach3R-v0"])
@@ -197,20 +197,22 @@ def test_table_top_arms_come_to_rest_when_released(env_id):
     """Their joints are damped (envs.TABLE_DAMPING): spun at 3 rad/s and left alone, they stop within the episode."""
     env = gym.make(env_id)
     task = env.unwrapped.task
-    np.testing.assert_allclose(task.damping, envs.TABLE_DAMPING[task.robot.name.split("_rod")[0]])
-    env.reset(seed=0, options={"qd": 3.0 * (-1.0) ** np.arange(task.n)})
+    np.testing.assert_allclose(task.physics.damping, envs.TABLE_DAMPING[task.physics.robot.name.split("_rod")[0]])
+    env.reset(seed=0, options={"qd": 3.0 * (-1.0) ** np.arange(task.physics.n)})
     for _ in range(envs.MAX_EPISODE_STEPS):
-        env.step(np.zeros(task.n, np.float32))
-    assert np.abs(task.qd[0]).max() < 0.15 * 3.0
+        env.step(np.zeros(task.physics.n, np.float32))
+    assert np.abs(task.physics.qd[0]).max() < 0.15 * 3.0
 
 
 def test_velocity_control_is_kinematic():
     env = gym.make("mr/Reach2R-v0", control="velocity").unwrapped
     env.reset(seed=0)
-    q0 = env.task.q[0].copy()
+    q0 = env.task.physics.q[0].copy()
     env.step(np.array([0.5, -0.25], np.float32))
     np.testing.assert_allclose(
-        env.task.q[0], q0 + env.task.dt * np.array([0.5, -0.25]) * env.task.qd_limits, atol=1e-12
+        env.task.physics.q[0],
+        q0 + env.task.physics.dt * np.array([0.5, -0.25]) * env.task.physics.qd_limits,
+        atol=1e-12,
     )
 
 
@@ -249,10 +251,10 @@ def test_instability_terminates_with_a_reason_and_no_nan():
 def test_bad_actions_raise(action, match):
     env = gym.make("mr/Reach2R-v0").unwrapped
     env.reset(seed=0)
-    q = env.task.q.copy()
+    q = env.task.physics.q.copy()
     with pytest.raises(ValueError, match=match):
         env.step(action)
-    np.testing.assert_array_equal(env.task.q, q)  # nothing moved
+    np.testing.assert_array_equal(env.task.physics.q, q)  # nothing moved
 
 
 @pytest.mark.parametrize(
@@ -274,8 +276,8 @@ def test_reset_options_fix_target_and_state():
     env = gym.make("mr/Reach2R-v0").unwrapped
     obs, info = env.reset(seed=0, options={"target": [1.0, 0.5], "q": [0.1, 0.2]})
     np.testing.assert_allclose(obs[env.task.layout["target"]], [1.0, 0.5])
-    np.testing.assert_allclose(env.task.q[0], [0.1, 0.2])
-    tip = env.task.model.fk(np.array([0.1, 0.2]))[:2, 3]
+    np.testing.assert_allclose(env.task.physics.q[0], [0.1, 0.2])
+    tip = env.task.physics.model.fk(np.array([0.1, 0.2]))[:2, 3]
     assert info["distance"] == pytest.approx(np.linalg.norm(tip - [1.0, 0.5]))
 
 
@@ -314,7 +316,9 @@ def test_computed_torque_holds_the_reference_at_rest():
     env.reset(seed=3)
     task = env.unwrapped.task
     action = ComputedTorqueTracker(env)()
-    np.testing.assert_allclose(action, task.model.gravity_forces(task.q[0]) / task.tau_limits, rtol=1e-6)
+    np.testing.assert_allclose(
+        action, task.physics.model.gravity_forces(task.physics.q[0]) / task.physics.tau_limits, rtol=1e-6
+    )
 
 
 @pytest.mark.parametrize("env_id", IDS)
@@ -356,7 +360,8 @@ def test_sb3_vec_env_adapter_semantics():
 
 
 def test_sb3_trains_on_the_adapter_and_on_a_subprocess_vec_env():
-    """Smoke: PPO on the batched adapter and on SubprocVecEnv (the envs pickle into workers)."""
+    """PPO on the batched adapter and on SubprocVecEnv (the envs pickle into workers): each learns the steps
+    asked for, its updates change the policy, and the learned policy's actions are finite and in the action space."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
@@ -364,10 +369,20 @@ def test_sb3_trains_on_the_adapter_and_on_a_subprocess_vec_env():
 
     from mr_gym.envs.sb3 import SB3VecEnv
 
+    def learns(venv, steps):
+        model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, seed=0)
+        before = [p.detach().clone() for p in model.policy.parameters()]
+        model.learn(steps)
+        assert model.num_timesteps == steps
+        assert any(not torch.equal(b, a) for b, a in zip(before, model.policy.parameters(), strict=True))
+        actions, _ = model.predict(venv.reset(), deterministic=True)
+        assert actions.shape == (venv.num_envs, *venv.action_space.shape) and np.isfinite(actions).all()
+        assert all(venv.action_space.contains(a) for a in actions)
+
     torch.set_num_threads(1)
-    PPO("MlpPolicy", SB3VecEnv("mr/Reach2R-v0", num_envs=4, seed=0), n_steps=32, batch_size=64, seed=0).learn(256)
+    learns(SB3VecEnv("mr/Reach2R-v0", num_envs=4, seed=0), 256)
     sub = make_vec_env("mr/Reach2R-v0", n_envs=2, vec_env_cls=SubprocVecEnv, vec_env_kwargs={"start_method": "fork"})
     try:
-        PPO("MlpPolicy", sub, n_steps=32, batch_size=64, seed=0).learn(128)
+        learns(sub, 128)
     finally:
         sub.close()

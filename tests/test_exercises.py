@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from mr_gym import exercises as E
+from mr_gym.teaching import exercises as E
 
 NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
 CHECKERS = [name for name in E.__all__ if name.startswith("check_exercise_")]

@@ -1,4 +1,4 @@
-"""``make handout`` (``python -m mr_gym.handout``) as an instructor runs it, in a fresh process: every
+"""``make handout`` (``python -m mr_gym.teaching.handout``) as an instructor runs it, in a fresh process: every
 worked solution gone, every exercise's check kept, and a handout runs top to bottom saying "no answer yet"."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from mr_gym.notebooks import execute
+from mr_gym.teaching.notebooks import execute
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
@@ -21,7 +21,7 @@ NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 @pytest.fixture(scope="module")
 def handouts(tmp_path_factory):
     out = tmp_path_factory.mktemp("handouts")
-    run = subprocess.run([sys.executable, "-m", "mr_gym.handout", str(ROOT / "notebooks"), "--out", str(out)],
+    run = subprocess.run([sys.executable, "-m", "mr_gym.teaching.handout", str(ROOT / "notebooks"), "--out", str(out)],
                          capture_output=True, text=True, cwd=ROOT, timeout=120)  # fmt: skip
     assert run.returncode == 0, run.stderr
     assert run.stdout.count("solution cells removed") == len(NOTEBOOKS)
@@ -40,8 +40,7 @@ def test_the_solutions_are_gone_and_the_checks_stay(handouts, path):
 
 
 @pytest.mark.notebook
-def test_a_handout_runs_and_says_no_answer_yet(handouts, monkeypatch):
-    monkeypatch.delenv("MR_GYM_FAST", raising=False)
+def test_a_handout_runs_and_says_no_answer_yet(handouts):
     path = handouts / "04_forward_kinematics.ipynb"
     nb = nbformat.read(path, as_version=4)
     execute(nb, ROOT / "notebooks", timeout=600, env={**os.environ, "MPLBACKEND": "Agg"})
@@ -53,9 +52,9 @@ def test_a_notebook_without_solution_tags_is_refused(tmp_path):
     nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_markdown_cell("## Exercise")])
     src = tmp_path / "x.ipynb"
     nbformat.write(nb, src)
-    run = subprocess.run([sys.executable, "-m", "mr_gym.handout", str(src), "--out", str(tmp_path / "out")],
+    run = subprocess.run([sys.executable, "-m", "mr_gym.teaching.handout", str(src), "--out", str(tmp_path / "out")],
                          capture_output=True, text=True, timeout=60)  # fmt: skip
     assert run.returncode == 1 and "no cell tagged 'solution'" in run.stderr
-    run = subprocess.run([sys.executable, "-m", "mr_gym.handout", str(tmp_path / "missing.txt")],
+    run = subprocess.run([sys.executable, "-m", "mr_gym.teaching.handout", str(tmp_path / "missing.txt")],
                          capture_output=True, text=True, timeout=60)  # fmt: skip
     assert run.returncode == 2 and "neither a notebook nor a folder" in run.stderr

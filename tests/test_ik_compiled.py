@@ -79,17 +79,17 @@ SEEDS = [0, 1, 5, 2**32 - 1, 2**32, 2**64 + 7, 2**200 + 3, [1, 2, 3], [2**33, 5]
 def test_the_kernels_stream_is_numpys_default_rng(seed):
     """The kernel's SeedSequence and PCG64 (written out in numba) give ``default_rng(seed).uniform(lo, hi)``'s
     numbers exactly, for small, 32-bit-edge, huge and list seeds, fresh OS entropy and spawned children."""
-    from mr_gym.symbolic.ik_kernel import _draw
-    from mr_gym.symbolic.inverse_kinematics import _stream
+    from mr_gym.symbolic.ik.seeds import stream
+    from mr_gym.symbolic.jit.pcg64 import draw_uniform
 
     seq = {"fresh": np.random.SeedSequence(), "child": np.random.SeedSequence(3).spawn(4)[3],
            "grandchild": np.random.SeedSequence(2**40).spawn(3)[2].spawn(2)[1]}.get(str(seed))  # fmt: skip
     seq = seq if seq is not None else np.random.SeedSequence(seed)
     lo, hi = np.array([-np.pi, -1.0, 0.0]), np.array([np.pi, 2.5, 1e-3])
-    state, words, _ = _stream(seed if isinstance(seed, int) else seq)
+    state, words, _ = stream(seed if isinstance(seed, int) else seq)
     drawn = np.empty((200, 3))
     for row in drawn:
-        _draw(row, lo, hi, state, words)
+        draw_uniform(row, lo, hi, state, words)
     np.testing.assert_array_equal(drawn, np.random.default_rng(seq).uniform(lo, hi, (200, 3)))
 
 

@@ -61,10 +61,10 @@ def test_stiff_damping_is_integrated_stably_not_chattering():
     env = gym.make("mr/Reach2R-v0", damping=(200.0, 200.0))
     env.reset(seed=0, options={"qd": [3.0, 3.0]})
     task = env.unwrapped.task
-    speeds = [task.qd[0].copy()]
+    speeds = [task.physics.qd[0].copy()]
     for _ in range(30):
         env.step(np.zeros(2, np.float32))
-        speeds.append(task.qd[0].copy())
+        speeds.append(task.physics.qd[0].copy())
     v = np.array(speeds)
     assert np.all(np.abs(v[-1]) < 1e-3)
     assert np.all(np.diff(np.linalg.norm(v, axis=1)) <= 1e-12)  # never gains speed
@@ -89,10 +89,10 @@ def test_stiff_damping_is_integrated_stably_not_chattering():
 def test_reset_options_are_checked(options, match):
     env = gym.make("mr/Reach2R-v0")
     env.reset(seed=0)
-    q = env.unwrapped.task.q.copy()
+    q = env.unwrapped.task.physics.q.copy()
     with pytest.raises(ValueError, match=match.replace("[", r"\[").replace("]", r"\]").replace("(s)", r"\(s\)")):
         env.reset(seed=1, options=options)
-    np.testing.assert_array_equal(env.unwrapped.task.q, q)  # nothing was reset
+    np.testing.assert_array_equal(env.unwrapped.task.physics.q, q)  # nothing was reset
 
 
 def test_tracking_reset_options_are_checked():
@@ -136,7 +136,7 @@ def test_joint_limits_are_physics():
     hits = 0
     for _ in range(10_000):
         obs, _r, term, _trunc, info = env.step(np.sign(rng.normal(size=2)).astype(np.float32))
-        assert -0.3 <= task.q[0, 1] <= 0.3
+        assert -0.3 <= task.physics.q[0, 1] <= 0.3
         assert env.observation_space.contains(obs) and not term
         hits += info["at_limit"]
     assert hits > 100
@@ -145,7 +145,7 @@ def test_joint_limits_are_physics():
 def test_a_stop_takes_energy_out_never_in():
     env = envs.ReachEnv(robot=rp_arm(), damping=0.0)
     env.reset(seed=0, options={"q": [0.0, 0.1], "qd": [1.0, 2.5]})
-    t = env.task
+    t = env.task.physics
     energy = [t.model.kinetic_energy(t.q[0], t.qd[0])]
     stopped = False
     for _ in range(100):  # no torque, no damping, gravity along the joint axis: only the stop changes energy

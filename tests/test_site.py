@@ -120,8 +120,10 @@ def test_the_landing_page_follows_the_sheet_and_links_every_function(site, brows
     assert all(hasattr(S, name) for name in state["links"])  # each formula's function is the library's
 
 
-def test_the_readme_shows_the_screenshots():
-    readme = (ROOT / "README.md").read_text()
-    for shot in ("docs/site/site-landing.png", "docs/site/site-chapter8.png"):
-        assert shot in readme and (ROOT / shot).stat().st_size > 20_000
-    assert "make site" in readme
+def test_the_teaching_page_shows_the_screenshots():
+    """The teaching page (one click from the README) shows both screenshots and says how to build the site."""
+    page = (ROOT / "docs" / "teaching.md").read_text()
+    for shot in ("site/site-landing.png", "site/site-chapter8.png"):
+        assert f"]({shot})" in page and (ROOT / "docs" / shot).stat().st_size > 20_000
+    assert "make site" in page
+    assert "docs/teaching.md" in (ROOT / "README.md").read_text()

@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from mr_gym.symbolic.threads import ThreadChoice, thread_candidates, usable_cpus
+from mr_gym.symbolic.jit.threads import ThreadChoice, thread_candidates, usable_cpus
 
 
 class FakeKernels:
@@ -125,8 +125,8 @@ def test_env_threads_argument_and_every_choice_gives_the_same_numbers():
         for a in acts:
             obs.append(venv.step(a)[0])
         results[key] = np.array(obs)
-    assert envs[1].unwrapped.task.threads == {"physics": 1, "observe": 1}
-    choice = envs["auto"].unwrapped.task.thread_choices["physics"]
+    assert envs[1].unwrapped.task.physics.threads == {"physics": 1, "observe": 1}
+    choice = envs["auto"].unwrapped.task.physics.thread_choices["physics"]
     assert choice.options == thread_candidates(usable_cpus())
     for key in envs:
         np.testing.assert_array_equal(results[key], results[1])

@@ -238,7 +238,7 @@ def test_envs_for_any_arm(tmp_path):
     env = __import__("gymnasium").make("mr/Reach-v0", robot=str(path), robot_kwargs={"tip_link": "tool"})
     obs, _ = env.reset(seed=0)
     task = env.unwrapped.task
-    assert task.robot.n == 4 and obs.shape == env.observation_space.shape
+    assert task.physics.robot.n == 4 and obs.shape == env.observation_space.shape
     res = baselines.evaluate("mr/Reach-v0", baselines.baseline_for, episodes=5, seed=3, robot="panda")
     assert res["success_rate"] == 1.0
     with pytest.raises(ValueError, match="no URDF file"):

@@ -1,4 +1,4 @@
-"""``mr_gym.widgets.explore``: still panels at each snapshot, live sliders of the named kinds, bad
+"""``mr_gym.teaching.widgets.explore``: still panels at each snapshot, live sliders of the named kinds, bad
 specifications named."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import pytest
 
-from mr_gym.widgets import explore
+from mr_gym.teaching.widgets import explore
 
 
 def test_still_panels_then_live_sliders(monkeypatch):
@@ -22,7 +22,7 @@ def test_still_panels_then_live_sliders(monkeypatch):
 
     ui = explore(draw, {"angle": (-1.0, 2.0, 0.5), "flag": True}, [{}, {"angle": 1.5}, {"flag": False}], title="t")
     assert [(a, f) for _, a, f in calls[:3]] == [(0.5, True), (1.5, True), (0.5, False)]  # the snapshots, in order
-    assert len(shown[0].axes) == 3 and shown[0]._suptitle.get_text() == "t"
+    assert len(shown[0].axes) == 3 and shown[0].get_suptitle() == "t"
     import ipywidgets
 
     slider, box = ui.children[0], ui.children[1]

@@ -110,12 +110,12 @@ def mathjax_head() -> str:
 
 
 def execute(path: Path, out: Path) -> Path:
-    """Run a notebook top to bottom as shipped (no MR_GYM_FAST), as the tests do; the executed copy in ``out``."""
+    """Run a notebook top to bottom as shipped (full length), as the tests do; the executed copy in ``out``."""
     import nbformat
 
-    from mr_gym.notebooks import execute as run
+    from mr_gym.teaching.notebooks import execute as run
 
-    env = {k: v for k, v in os.environ.items() if k != "MR_GYM_FAST"}
+    env = dict(os.environ)
     env["MPLBACKEND"] = "module://matplotlib_inline.backend_inline"  # figures as outputs (Agg would drop them)
     nb = run(nbformat.read(path, as_version=4), path.parent, env=env)
     target = out / path.name
@@ -181,14 +181,14 @@ def _public_functions():
     """The names ``import mr_gym.symbolic as S`` offers (each submodule's ``__all__``, the compiler's entry
     points), then ``robots.*``."""
     import mr_gym.symbolic as S
-    from mr_gym.symbolic import config_space, dynamics, inverse_kinematics, kinematics, rigid_motions, robots
+    from mr_gym.symbolic import config_space, dynamics, ik, kinematics, rigid_motions, robots
 
     names = {"compile_model", "CompiledModel"}
-    for module in (config_space, dynamics, inverse_kinematics, kinematics, rigid_motions):
+    for module in (config_space, dynamics, ik, kinematics, rigid_motions):
         names.update(module.__all__)
     found = [(name, getattr(S, name)) for name in sorted(names, key=str.lower)]
     public = [n for n in dir(robots) if not n.startswith("_") and callable(getattr(robots, n))
-              and getattr(getattr(robots, n), "__module__", "") == robots.__name__]  # fmt: skip
+              and getattr(getattr(robots, n), "__module__", "").startswith(robots.__name__)]  # fmt: skip
     return found + [(f"robots.{n}", getattr(robots, n)) for n in sorted(public, key=str.lower)]
 
 

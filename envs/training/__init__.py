@@ -1,39 +1,37 @@
 """Training stable-baselines3 agents on mr-gym's environments: the room behind ``mr-gym train / eval / render``.
 
+One module a job, imported one way (each only from those above it in this list):
+
+- :mod:`.errors` — :class:`RunError`, :class:`RunInterrupted`, the count check of an argument;
+- :mod:`.hyperparams` — the tuned values of ``hyperparams.toml``, merged: the algorithm's defaults, the
+  env's preset, the env's own values (:func:`load_hyperparams`, :func:`tuned_run`);
+- :mod:`.algorithms` — the one registry of algorithms (:data:`ALGORITHMS`) and how each is built and loaded;
 - :mod:`.config` — :class:`RunConfig` (what a run trains: env, algorithm, steps, seed, env arguments,
   hyperparameters; it is the run folder's ``config.json``), :class:`TrainOptions` (how: evaluation
-  sizes, threads, progress), the tuned hyperparameters of ``hyperparams.toml``;
-- :mod:`.algorithms` — the one registry of algorithms (:data:`ALGORITHMS`) and how each is built and loaded;
-- :mod:`.run` — :func:`train`, :func:`resume` (an interrupted or crashed run, to its total steps),
-  :func:`evaluate_run`, :func:`render_run`, the learning curve, checkpoints.
+  sizes, threads, progress), env arguments and command-line pairs checked;
+- :mod:`.vecenv` — the vector env a run trains on (:func:`make_vec_env`);
+- :mod:`.rundir` — the run folder: its layout, ``state.json``, checks before writing, :func:`load_run`;
+- :mod:`.evaluation` — :func:`compare` (trained vs model-based vs random), :func:`evaluate_run`,
+  :func:`render_run`;
+- :mod:`.callbacks` — the learning curve (``curve.json``, :func:`time_to`) and checkpoints;
+- :mod:`.plots` — :func:`plot_curves`;
+- :mod:`.commands` — :func:`train`, :func:`resume` (an interrupted or crashed run, to its total steps),
+  :func:`train_command`;
+- :mod:`.zoo` — rl-zoo3 hyperparameter files from the same table.
 
 The command line (:mod:`mr_gym.envs.cli`) only parses arguments into these types.
 """
 
 from .algorithms import ALGORITHMS, Algorithm
-from .config import (
-    RunConfig,
-    RunError,
-    TrainOptions,
-    check_env_kwargs,
-    env_arguments,
-    load_hyperparams,
-    parse_pairs,
-    tuned_run,
-)
-from .run import (
-    RunInterrupted,
-    compare,
-    evaluate_run,
-    load_run,
-    make_vec_env,
-    plot_curves,
-    render_run,
-    resume,
-    time_to,
-    train,
-    train_command,
-)
+from .callbacks import time_to
+from .commands import resume, train, train_command
+from .config import RunConfig, TrainOptions, check_env_kwargs, env_arguments, parse_pairs
+from .errors import RunError, RunInterrupted
+from .evaluation import compare, evaluate_run, render_run
+from .hyperparams import load_hyperparams, tuned_run
+from .plots import plot_curves
+from .rundir import load_run
+from .vecenv import make_vec_env
 
 __all__ = [
     "ALGORITHMS",

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import gymnasium as gym
 import numpy as np
 
-from .config import RunError
+from .errors import RunError
 
 __all__ = ["ALGORITHMS", "Algorithm", "LinearSchedule"]
 

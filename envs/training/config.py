@@ -1,4 +1,5 @@
-"""What a training run is (:class:`RunConfig`, its ``config.json``) and how it runs (:class:`TrainOptions`)."""
+"""What a training run is (:class:`RunConfig`, its ``config.json``) and how it runs (:class:`TrainOptions`); the
+env arguments and ``key=value`` items of the command line, checked."""
 
 from __future__ import annotations
 
@@ -12,35 +13,12 @@ from pathlib import Path
 
 import gymnasium as gym
 
-from mr_gym.symbolic.checks import check_count
+from .. import ALL_IDS
+from .algorithms import ALGORITHMS
+from .errors import RunError, count
+from .hyperparams import load_hyperparams, toml_loads, tuned_run
 
-__all__ = [
-    "HYPERPARAMS",
-    "RUN_DEFAULTS",
-    "RunConfig",
-    "RunError",
-    "TrainOptions",
-    "check_env_kwargs",
-    "count",
-    "env_arguments",
-    "load_hyperparams",
-    "parse_pairs",
-    "tuned_run",
-]
-
-HYPERPARAMS = Path(__file__).resolve().parents[1] / "hyperparams.toml"
-
-
-class RunError(ValueError):
-    """A run that cannot be trained, loaded or evaluated as asked; the message says why (the CLI prints it)."""
-
-
-def _toml(text):
-    try:
-        import tomllib
-    except ImportError:  # Python 3.10
-        import tomli as tomllib
-    return tomllib.loads(text)
+__all__ = ["RunConfig", "TrainOptions", "check_env_kwargs", "env_arguments", "parse_pairs"]
 
 
 def parse_pairs(items, flag: str) -> dict:
@@ -52,7 +30,7 @@ def parse_pairs(items, flag: str) -> dict:
             raise RunError(f"{flag} takes key=value, got {item!r}")
         k, v = item.split("=", 1)
         try:
-            out[k.strip()] = _toml(f"x = {v}")["x"]
+            out[k.strip()] = toml_loads(f"x = {v}")["x"]
         except ValueError:  # a bare word is a string: --hp goal_selection_strategy=future
             out[k.strip()] = v
     return out
@@ -64,7 +42,8 @@ def env_arguments(env_id: str) -> dict:
     module, _, name = entry.partition(":")
     env_cls = getattr(__import__(module, fromlist=[name]), name)
     out = {"render_mode": str | None}
-    for klass in reversed(env_cls.task_class.__mro__):
+    task = env_cls.task_class
+    for klass in [task.physics_class, *reversed(task.__mro__)]:  # the task passes its physics' arguments on
         if "__init__" not in vars(klass) or klass is object:
             continue
         hints = typing.get_type_hints(klass.__init__)
@@ -111,33 +90,6 @@ def check_env_kwargs(env_id: str, kwargs: dict) -> dict:
     return out
 
 
-def _tuned(env_id: str, algo: str) -> dict:
-    """The algorithm's defaults, then the env's tuned values (``hyperparams.toml``), ``n_envs`` included."""
-    table = _toml(HYPERPARAMS.read_text())
-    hp = dict(table["defaults"][algo])
-    hp.update(table.get(env_id, {}).get(algo, {}))
-    return hp
-
-
-#: what a run is, beside the algorithm's hyperparameters, and its value where the table says nothing
-RUN_DEFAULTS = {"n_envs": 1, "timesteps": 50_000}
-
-
-def load_hyperparams(env_id: str, algo: str, overrides: dict | None = None) -> dict:
-    """The algorithm's defaults, then the env's tuned values (``hyperparams.toml``), then ``overrides`` (the
-    algorithm's hyperparameters only: how many arms and steps are :func:`tuned_run`)."""
-    hp = {k: v for k, v in _tuned(env_id, algo).items() if k not in RUN_DEFAULTS}
-    hp.update(overrides or {})
-    return hp
-
-
-def tuned_run(env_id: str, algo: str) -> dict:
-    """The tuned ``n_envs`` (arms trained on at once) and ``timesteps`` of ``algo`` on ``env_id``
-    (``hyperparams.toml``; else :data:`RUN_DEFAULTS`)."""
-    table = _tuned(env_id, algo)
-    return {k: int(table.get(k, v)) for k, v in RUN_DEFAULTS.items()}
-
-
 @dataclass(frozen=True)
 class RunConfig:
     """What one training run trains; saved as the run folder's ``config.json``, from which it is rebuilt.
@@ -154,12 +106,8 @@ class RunConfig:
     hyperparams: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        from mr_gym import envs
-
-        from .algorithms import ALGORITHMS
-
-        if self.env not in envs.ALL_IDS:
-            raise RunError(f"unknown env {self.env!r}; choose one of {', '.join(envs.ALL_IDS)}")
+        if self.env not in ALL_IDS:
+            raise RunError(f"unknown env {self.env!r}; choose one of {', '.join(ALL_IDS)}")
         if self.algo not in ALGORITHMS:
             raise RunError(f"unknown algorithm {self.algo!r}; choose one of {', '.join(ALGORITHMS)}")
         count("--timesteps", self.timesteps)
@@ -206,12 +154,3 @@ class TrainOptions:
     def __post_init__(self):
         for name in ("eval_episodes", "curve_points", "curve_episodes", "threads"):
             count("--" + name.replace("_", "-"), getattr(self, name))
-
-
-def count(flag: str, value, least: int = 1) -> int:
-    """``value`` if it is a whole number ``>= least`` (:func:`~mr_gym.symbolic.checks.check_count`); else a
-    :class:`RunError` naming the flag."""
-    try:
-        return check_count(flag, value, least)
-    except ValueError as e:
-        raise RunError(str(e)) from None

@@ -19,7 +19,8 @@ from pathlib import Path
 import gymnasium as gym
 
 from .algorithms import ALGORITHMS
-from .config import RunError, load_hyperparams, tuned_run
+from .errors import RunError
+from .hyperparams import load_hyperparams, tuned_run
 
 __all__ = ["write_zoo_config", "zoo_config", "zoo_entry"]
 

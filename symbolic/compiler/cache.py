@@ -37,6 +37,7 @@ __all__ = [
     "generator_hash",
     "import_generated",
     "locked",
+    "module_name",
     "module_path",
     "private_cache_dir",
     "record_numba_cache",
@@ -54,7 +55,9 @@ _GENERATOR_SOURCES = (
     "kinematics.py",
     "rigid_motions.py",
     "_backend.py",
-    "robots.py",
+    "robots/model.py",
+    "jit/linalg.py",
+    "jit/angles.py",
 )
 
 
@@ -199,9 +202,14 @@ def private_cache_dir() -> Path:
     return Path(tempfile.gettempdir()) / f"mr-gym-cache-{os.getuid()}"
 
 
+def module_name(path: Path) -> str:
+    """The name the generated module at ``path`` is imported under (the same in every cache folder)."""
+    return f"mr_gym_generated_{path.stem}"
+
+
 def import_generated(path: Path):
     """Import the generated module at ``path`` under a name of its own (numba's cache re-imports it by name)."""
-    name = f"mr_gym_generated_{path.stem}"
+    name = module_name(path)
     spec = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(spec)
     sys.modules[name] = mod  # before executing: numba's cache re-imports the module by name

@@ -16,6 +16,7 @@ robot and re-opens the cached module on unpickling, so it survives
 
 from __future__ import annotations
 
+import hashlib
 import os
 import sys
 import time
@@ -32,13 +33,14 @@ from .cache import (
     damaged_numba_files,
     import_generated,
     locked,
+    module_name,
     module_path,
     private_cache_dir,
     record_numba_cache,
     writable_dir,
     write_atomic,
 )
-from .generate import generate_source
+from .generate import companion_kernels, companion_source, generate_source
 
 __all__ = ["CompiledModel", "KernelSet", "compile_model"]
 
@@ -72,17 +74,16 @@ def _compile_kernel(module, name, path, progress=False):
     return disp
 
 
-def _build(robot: Robot, path: Path, progress, part):
-    """Under the lock: (re)generate the module if its checksum fails, drop numba cache files its manifest
-    does not vouch for, then import it. Kernels compile on first use (:class:`KernelSet`)."""
+def _build(path: Path, generate, progress, what: str):
+    """Under the lock: (re)write the module from ``generate()`` if its checksum fails, drop numba cache files
+    its manifest does not vouch for, then import it. Kernels compile on first use (:class:`KernelSet`)."""
     with locked(path.with_name(path.name + ".lock")):
         if checked_source(path) is None:
             t0 = time.perf_counter()
-            _say(progress, f"deriving {robot.name} ({part}) symbolically (once; cached in {path.parent})")
-            say = (lambda k: _say(progress, f"  generated {k}")) if progress else None
-            write_atomic(path, generate_source(robot, progress=say, part=part))
+            _say(progress, f"{what} (once; cached in {path.parent})")
+            write_atomic(path, generate())
             clear_numba_cache(path)
-            _say(progress, f"derived in {time.perf_counter() - t0:.1f} s; kernels compile with numba on first use")
+            _say(progress, f"written in {time.perf_counter() - t0:.1f} s; kernels compile with numba on first use")
         for f in damaged_numba_files(path):
             f.unlink()
     return import_generated(path), path
@@ -95,8 +96,9 @@ def _usable(path: Path) -> bool:
     return checked_source(path) is not None and not damaged_numba_files(path)
 
 
-def _load_or_build(robot: Robot, path: Path, progress, part="core"):
-    """The generated module of ``robot`` and where it is (a private cache if ``path``'s cannot be used)."""
+def _load_or_build(path: Path, generate, progress, what: str):
+    """The generated module at ``path`` (written from ``generate()`` if missing or damaged) and where it is (a
+    private cache if ``path``'s folder cannot be used)."""
     if _usable(path):
         return import_generated(path), path  # warm: no lock, nothing written (a read-only cache works)
     problem = writable_dir(path.parent)
@@ -115,7 +117,7 @@ def _load_or_build(robot: Robot, path: Path, progress, part="core"):
         problem = writable_dir(path.parent)
         if problem is not None:
             raise RuntimeError(f"mr-gym: no usable model cache: {fallback} ({problem}); set MR_GYM_CACHE") from None
-    return _build(robot, path, progress, part)
+    return _build(path, generate, progress, what)
 
 
 def compile_model(robot, *, cache: str | os.PathLike | None = None, progress: bool = True) -> CompiledModel:
@@ -138,7 +140,12 @@ def compile_model(robot, *, cache: str | os.PathLike | None = None, progress: bo
 def _module(robot, part, cache, progress):
     path = module_path(robot, Path(cache) if cache is not None else None, part)
     if path not in _LOADED:
-        _LOADED[path] = _load_or_build(robot, path, progress, part)
+
+        def generate():
+            say = (lambda k: _say(progress, f"  generated {k}")) if progress else None
+            return generate_source(robot, progress=say, part=part)
+
+        _LOADED[path] = _load_or_build(path, generate, progress, f"deriving {robot.name} ({part}) symbolically")
     return _LOADED[path]
 
 
@@ -226,6 +233,31 @@ class CompiledModel:
             module, path = _module(self.robot, part, self._cache, self._progress)
             self._extra[part] = KernelSet(module, path, self._progress)
         return self._extra[part]
+
+    def companion(self, template: str | os.PathLike) -> KernelSet:
+        """The kernels of ``template`` written around this model's own: a module of numba kernels (with
+        ``SIGNATURES``, as the compiler's template has) whose block ``# -- model kernels: fk_1, step_work --``
+        ... ``# -- end of model kernels --`` stands in for the model kernels it calls
+        (:func:`~mr_gym.symbolic.compiler.generate.companion_source`). It is cached beside the model, keyed by
+        the template's text, so numba caches its kernels on disk too: a program's own fused loops (an
+        environment's whole step) load in a fresh process instead of compiling."""
+        template = Path(template)
+        key = ("companion", str(template.resolve()))
+        if key not in self._extra:
+            text = template.read_text()
+            for name in companion_kernels(text):  # compiled and frozen as the model's own, before the companion's
+                self.kernels[name]
+            digest = hashlib.sha256(text.encode()).hexdigest()[:12]
+            path = self.source_path.with_name(f"{self.source_path.stem}_{template.stem}_{digest}.py")
+            model = module_name(self.source_path)
+            module, path = _load_or_build(
+                path,
+                lambda: companion_source(text, model),
+                self._progress,
+                f"writing {template.name} around {self.robot.name}'s kernels",
+            )
+            self._extra[key] = KernelSet(module, path, self._progress)
+        return self._extra[key]
 
     def __reduce__(self):
         return (_reopen, (self.robot, self._cache))

@@ -20,6 +20,8 @@ from math import cos, exp, log, sin, sqrt, tan  # noqa: F401 - the generated ker
 import numpy as np
 from numba import njit
 
+from mr_gym.symbolic.jit.linalg import cholesky_inplace, cholesky_solve_inplace
+
 N = 2  # the generator writes the robot's joint count here
 SIGNATURES = {}  # name -> numba signature; compiled by the builder, loaded from numba's cache afterwards
 
@@ -55,34 +57,18 @@ def _solve_fd(q, qd, tau, b, h, out, Mw, hw):
 
     ``h = 0`` is forward dynamics with damping; ``h`` the step of semi-implicit Euler treats the damping
     implicitly (``M (qd' - qd) = h (tau - bias - B qd')``), stable for any damping. Cholesky ``M = L L^T`` in
-    place, then two triangular solves (NaN if the matrix is not positive definite).
+    place, then two triangular solves (:mod:`mr_gym.symbolic.jit.linalg`; NaN if the matrix is not positive definite).
     """
     bias_1(q, qd, Mw, hw)
     for j in range(N):
-        s = Mw[j, j] + h * b[j]
-        for k in range(j):
-            s -= Mw[j, k] * Mw[j, k]
-        if s <= 0.0:
-            for i in range(N):
-                out[i] = np.nan
-            return
-        d = sqrt(s)
-        Mw[j, j] = d
-        for i in range(j + 1, N):
-            s = Mw[i, j]
-            for k in range(j):
-                s -= Mw[i, k] * Mw[j, k]
-            Mw[i, j] = s / d
+        Mw[j, j] += h * b[j]
+    if not cholesky_inplace(Mw, N):
+        for i in range(N):
+            out[i] = np.nan
+        return
     for i in range(N):
-        s = tau[i] - hw[i] - b[i] * qd[i]
-        for k in range(i):
-            s -= Mw[i, k] * out[k]
-        out[i] = s / Mw[i, i]
-    for i in range(N - 1, -1, -1):
-        s = out[i]
-        for k in range(i + 1, N):
-            s -= Mw[k, i] * out[k]
-        out[i] = s / Mw[i, i]
+        out[i] = tau[i] - hw[i] - b[i] * qd[i]
+    cholesky_solve_inplace(Mw, out, N)
 
 
 @kernel("void(float64[::1], float64[::1], float64[::1], float64[::1])")

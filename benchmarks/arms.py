@@ -1,0 +1,57 @@
+"""The arms the scaling benchmark builds: shipped, from URDF, and synthetic (:data:`ARMS`, by name)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mr_gym.symbolic import robots
+
+__all__ = ["ARMS", "arm", "chain", "xarm7"]
+
+
+def chain(n: int = 10) -> robots.Robot:
+    """A synthetic arm of ``n`` revolute joints, 0.2 m apart along x, axes alternating z and y."""
+    S, Mlist, Glist = [], [], []
+    for i in range(n):
+        w = np.array([0.0, 0.0, 1.0]) if i % 2 == 0 else np.array([0.0, 1.0, 0.0])
+        S.append(np.concatenate([w, -np.cross(w, [0.2 * i, 0.0, 0.0])]))
+        T = np.eye(4)
+        T[0, 3] = 0.1 if i == 0 else 0.2
+        Mlist.append(T)
+        Glist.append(robots.spatial_inertia([1e-4, 0.004, 0.004], 1.0))
+    end = np.eye(4)
+    end[0, 3] = 0.1
+    M = np.eye(4)
+    M[0, 3] = 0.2 * n
+    return robots.Robot(name=f"chain{n}", M=M, Slist=np.array(S).T, Mlist=[*Mlist, end], Glist=Glist,
+                        q_limits=np.tile([-math.pi, math.pi], (n, 1)), qd_limits=np.full(n, 3.0),
+                        tau_limits=np.full(n, 50.0), damping=0.5)  # fmt: skip
+
+
+def xarm7() -> robots.Robot:
+    """The xArm7 from the URDF that the ``example-robot-data`` wheel ships (its ``rpy="1.5708"`` are data)."""
+    import importlib.metadata
+
+    try:
+        files = importlib.metadata.files("example-robot-data") or []
+    except importlib.metadata.PackageNotFoundError as e:
+        raise ImportError("the xArm7 row needs the example-robot-data wheel (the bench extra)") from e
+    path = next(f.locate() for f in files if str(f).endswith("xarm_description/urdf/xarm7.urdf"))
+    return robots.from_urdf(path, tip_link="link7", home=np.zeros(7))
+
+
+ARMS = {
+    "planar_2r": lambda: robots.planar_2r(),
+    "planar_3r": lambda: robots.planar_3r(),
+    "ur5": robots.ur5,
+    "ur10 (URDF)": robots.ur10,
+    "panda (URDF)": robots.panda,
+    "xarm7 (URDF)": xarm7,
+    "chain10 (synthetic)": lambda: chain(10),
+}
+
+
+def arm(name: str) -> robots.Robot:
+    return ARMS[name]()

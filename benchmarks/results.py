@@ -1,0 +1,123 @@
+"""The measured blocks: each table a block ``<!-- results:NAME -->`` ... ``<!-- /results -->`` in
+``benchmarks/RESULTS.md``, the same block rewritten wherever ``README.md`` or ``docs/*.md`` holds it (a test checks
+they agree), so no page quotes a number by hand. :func:`targets` sets each measured number beside its bound;
+:func:`headline` picks the three the README leads with, each with the command that measures it.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from . import training_results
+from .timing import table
+
+__all__ = ["ROOT", "block", "headline", "markdown_files", "sync_docs", "targets"]
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def block(name: str, text: str) -> str:
+    return f"<!-- results:{name} -->\n{text.strip()}\n<!-- /results -->"
+
+
+def targets(dyn: dict, env: dict, base: list[dict], iks: dict, scale: dict, threads: dict, warm: dict) -> str:
+    """Each target beside what this run measured."""
+    fd = dyn["forward dynamics"]
+    per_state = dyn["forward dynamics, batch"]["ours_us_per_state"]
+    cold, warm_load = dyn["build"]["cold"]["first_call"], dyn["build"]["warm"]["seconds"]
+    worst = min(r["success_rate"] for r in base if r["policy"] == "model-based")
+    rows = [
+        ("UR5 forward dynamics vs pinocchio `aba`", "<= 1.0x", fd["ours_us"] / fd["pinocchio_us"], "{:.2f}x"),
+        ("UR5 forward dynamics vs the library", ">= 1000x", fd["mr_us"] / fd["ours_us"], "{:,.0f}x"),
+        ("UR5 batch of 1024 vs `aba`, per state", "<= 0.3x", per_state / fd["pinocchio_us"], "{:.2f}x"),
+        ("UR5 cold: derived and forward dynamics compiled", "<= 60 s", cold, "{:.1f} s"),
+        ("UR5 warm load", "<= 1 s", warm_load, "{:.2f} s"),
+        ("`mr/Reach2R-v0` vs Reacher-v5", ">= 3x", env["mr/Reach2R-v0"], "{:.1f}x"),
+        ("`mr/ReachUR5-v0` vs Reacher-v5", ">= 2x", env["mr/ReachUR5-v0"], "{:.1f}x"),
+        ("`mr/Reach2R-v0`, 1024 envs, vs Reacher-v5", ">= 100x", env["mr/Reach2R-v0 x1024"], "{:.0f}x"),
+        ("`mr/ReachUR5-v0`, 1024 envs, vs Reacher-v5", ">= 30x", env["mr/ReachUR5-v0 x1024"], "{:.0f}x"),
+        ("UR5 IK solved within 1e-7 (random targets and guesses)", ">= 99.9 %", 100 * iks["ur5"]["solved"], "{:.1f} %"),
+        ("UR5 IK, median time a solve", "<= 50 µs", iks["ur5"]["median_us"], "{:.0f} µs"),
+        ("Panda IK solved within 1e-7, within its joint limits", ">= 99.9 %", 100 * iks["panda"]["solved"], "{:.1f} %"),
+        ("Panda IK, median time a solve", "<= 50 µs", iks["panda"]["median_us"], "{:.0f} µs"),
+        ("UR5 closed form: every branch solves its pose", ">= 100 %", 100 * iks["ur5"]["analytic_solved"], "{:.1f} %"),
+        (
+            "UR5 closed form, median time a pose (all branches)",
+            "<= 50 µs",
+            iks["ur5"]["analytic_median_us"],
+            "{:.0f} µs",
+        ),
+        ("model-based baselines, worst env", ">= 99 %", 100 * worst, "{:.0f} %"),
+    ]
+    # the env's thread choice against one thread, in every condition and batch (the worst of them)
+    worst_choice = min(r["auto"] / r["one"] for r in threads.values())
+    rows.append(("vector envs, own thread choice vs one thread, worst case", ">= 0.8x", worst_choice, "{:.2f}x"))
+    if warm:
+        slowest = max(warm, key=lambda e: warm[e]["warm"]["seconds"])
+        rows.append((f"warm start: `make_vec` 1024 envs + reset + 100 steps, fresh process (slowest: `{slowest}`)",
+                     "<= 1.5 s", warm[slowest]["warm"]["seconds"], "{:.2f} s"))  # fmt: skip
+    panda, ur5 = scale.get("panda (URDF)"), scale.get("ur5")
+    if panda and ur5:
+        rows += [
+            ("Panda from URDF to a ready env, cold", "<= 15 s", panda["env_ready"], "{:.1f} s"),
+            ("UR5 to a ready env, cold", "<= 10 s", ur5["env_ready"], "{:.1f} s"),
+            ("Panda full model (Christoffel included), cold", "<= 60 s", panda["full"], "{:.1f} s"),
+            ("Panda forward dynamics vs `aba`", "<= 1.0x", panda["fd_us"] / panda["aba_us"], "{:.2f}x"),
+            ("Panda batch of 1024 vs `aba`, per state", "<= 0.3x", panda["batch_us"] / panda["aba_us"], "{:.2f}x"),
+        ]
+    lines = []
+    for name, bound, value, fmt in rows:
+        op, limit = bound.split()[0], float(re.sub(r"[^\d.]", "", bound.split()[1]))
+        met = value <= limit if op == "<=" else value >= limit
+        lines.append([name, bound, fmt.format(value), "yes" if met else "**no**"])
+    return table(["target", "bound", "this run", "met"], lines)
+
+
+def headline(dyn: dict, env: dict, iks: dict, training: list[dict] | None = None) -> str:
+    """Three rows, from the numbers of the other blocks: UR5 forward dynamics beside pinocchio's ``aba``; 1024
+    ``mr/Reach2R-v0`` arms beside Reacher-v5; PPO's time to 90 % success on ``mr/Reach2R-v0`` when ``training``
+    (its seeds' run folders, :func:`benchmarks.training_results.group`) is given, else the UR5 IK median."""
+    fd = dyn["forward dynamics"]
+    rows = [
+        ["UR5 forward dynamics, one state", f"{fd['pinocchio_us'] / fd['ours_us']:.1f}x as fast as pinocchio's `aba` "
+         f"({fd['ours_us']:.2f} µs vs {fd['pinocchio_us']:.2f} µs)", "`python -m benchmarks.dynamics`"],
+        ["`mr/Reach2R-v0`, 1024 arms in one native vector env", f"{env['mr/Reach2R-v0 x1024']:.0f}x the steps per "
+         "second of MuJoCo's Reacher-v5", "`python -m benchmarks.envs_speed`"],
+    ]  # fmt: skip
+    if training:
+        r90 = training_results.reached(training)
+        seeds = f" (S = {', '.join(map(str, r90['seeds']))})" if len(training) > 1 else ""
+        to_90 = training_results.spread(r90["seconds"], "{:.0f}", " s")
+        rows.append(["PPO on `mr/Reach2R-v0`, time to 90 % success", f"{to_90} of training, "
+                     f"{len(training) - r90['never']} of {len(training)} seeds", f"`{r90['command']}`{seeds}"])  # fmt: skip
+    else:
+        ur5 = iks["ur5"]
+        rows.append(["UR5 inverse kinematics, random targets and guesses", f"{100 * ur5['solved']:.1f} % solved "
+                     f"within 1e-7, median {ur5['median_us']:.0f} µs a solve", "`python -m benchmarks.ik`"])  # fmt: skip
+    return table(["result", "this run", "command"], rows)
+
+
+def markdown_files(root: Path = ROOT) -> list[Path]:
+    """The pages that may hold blocks: ``README.md`` and ``docs/*.md``."""
+    return [root / "README.md", *sorted((root / "docs").glob("*.md"))]
+
+
+def sync_docs(blocks: dict, paths=None) -> dict[str, list[str]]:
+    """Replace each ``results`` block of every page in ``paths`` (:func:`markdown_files`) with this run's (a full
+    :func:`block` each); returns ``{page: names replaced}`` for the pages that held any."""
+    done = {}
+    for path in markdown_files() if paths is None else paths:
+        if not path.exists():
+            continue
+        text = path.read_text()
+        names = []
+        for name, new in blocks.items():
+            pattern = re.compile(rf"<!-- results:{name} -->\n.*?<!-- /results -->", re.S)
+            if pattern.search(text):
+                text = pattern.sub(lambda _m, new=new: new, text)
+                names.append(name)
+        if names:
+            path.write_text(text)
+            done[str(path)] = names
+    return done

@@ -1,0 +1,219 @@
+"""The fused kernels that step a batch of arms and compute the reaching task's observations and rewards.
+
+This file is a template: :meth:`CompiledModel.companion <mr_gym.symbolic.compiler.CompiledModel.companion>`
+writes it out for each robot, beside the robot's generated model module, with the block between the two
+``model kernels`` lines replaced by an import of that model's own kernels (``step_work``, ``fk_1``,
+``gravity_forces_1``). numba caches the result on disk like any module's kernels, so a fresh process loads
+the whole fused step instead of compiling it. Between the markers, stand-ins (the compiler template's unit
+model, ``N = 2``) make this file a module of its own that the linter reads and the tests can run.
+
+Each kernel has a serial and a ``parallel=True`` build; the batch's :class:`~mr_gym.symbolic.jit.threads.ThreadChoice`
+picks between them. Every arm's arithmetic is the same in both builds.
+"""
+
+import math
+
+import numba
+import numpy as np
+from numba import njit
+
+from mr_gym.symbolic.jit.angles import wrap_angle
+
+# isort: split
+# -- model kernels: fk_1, gravity_forces_1, step_work --
+from mr_gym.symbolic.compiler.template import N, step_work  # noqa: F401 - the unit model: M = I, h = 0
+
+
+@njit(cache=True, nogil=True)
+def fk_1(q, out):
+    """Stand-in: a planar 2R arm with unit links."""
+    for i in range(4):
+        for j in range(4):
+            out[i, j] = 1.0 if i == j else 0.0
+    c1, s1, c12, s12 = math.cos(q[0]), math.sin(q[0]), math.cos(q[0] + q[1]), math.sin(q[0] + q[1])
+    out[0, 0], out[0, 1], out[1, 0], out[1, 1] = c12, -s12, s12, c12
+    out[0, 3], out[1, 3] = c1 + c12, s1 + s12
+
+
+@njit(cache=True, nogil=True)
+def gravity_forces_1(q, out):
+    """Stand-in: no gravity."""
+    for i in range(q.shape[0]):
+        out[i] = 0.0
+
+
+# -- end of model kernels --
+
+SIGNATURES = {}  # name -> numba signature; compiled on first use, loaded from numba's cache afterwards
+
+
+def kernel(signature, parallel=False):
+    """Register ``fn`` under its numba ``signature``; a cached, GIL-free ``njit`` (``parallel`` for ``prange``)."""
+
+    def register(fn):
+        SIGNATURES[fn.__name__] = signature
+        return njit(cache=True, nogil=True, parallel=parallel)(fn)
+
+    return register
+
+
+_ARMS = (
+    "float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[::1], float64[::1], float64[::1], boolean[::1], "
+    "float64[:, ::1], float64, int64, int64, boolean, boolean, boolean[::1], boolean[::1]"
+)
+_REACH = (
+    "float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[::1], float64, float64, float64, "
+    "int64[::1], int64[::1], float32[:, ::1], float64[:, ::1]"
+)
+
+
+@njit(cache=True, nogil=True)
+def stops(q, qd, wrap, q_lim):
+    """Hold the non-wrapping joints within their limits (an inelastic stop); whether any is at a stop."""
+    hit = False
+    for j in range(q.shape[0]):
+        if wrap[j]:
+            continue
+        if q[j] <= q_lim[j, 0]:
+            q[j] = q_lim[j, 0]
+            qd[j] = max(qd[j], 0.0)
+            hit = True
+        elif q[j] >= q_lim[j, 1]:
+            q[j] = q_lim[j, 1]
+            qd[j] = min(qd[j], 0.0)
+            hit = True
+    return hit
+
+
+@njit(cache=True, nogil=True)
+def arms(lo, hi, q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim, dt, substeps, method, velocity, gravity_comp,
+         unstable, at_limit):  # fmt: skip
+    """Arms ``lo`` to ``hi - 1`` of the batch, one control step each (see :func:`physics_serial`)."""
+    n = q.shape[1]
+    tau = np.empty(n)
+    g = np.zeros(n)
+    q0 = np.empty(n)
+    qd0 = np.empty(n)
+    Mw = np.empty((n, n))  # the integrator's work arrays, allocated once per chunk
+    work = np.empty((9, n))
+    for b in range(lo, hi):
+        for j in range(n):
+            a[b, j] = min(1.0, max(-1.0, a[b, j]))
+            q0[j] = q[b, j]
+            qd0[j] = qd[b, j]
+        hit = False
+        if velocity:
+            for j in range(n):
+                qd[b, j] = a[b, j] * qd_lim[j]
+                q[b, j] += dt * qd[b, j]
+            hit = stops(q[b], qd[b], wrap, q_lim)
+        else:  # compensation and damping re-evaluated every substep: they are physics, not the controller
+            h = dt / substeps
+            for _ in range(substeps):
+                if gravity_comp:
+                    gravity_forces_1(q[b], g)
+                for j in range(n):
+                    tau[j] = a[b, j] * tau_lim[j] + g[j]
+                step_work(q[b], qd[b], tau, damping, h, 1, method, Mw, work)
+                hit = stops(q[b], qd[b], wrap, q_lim) or hit
+        finite = True
+        for j in range(n):
+            qd[b, j] = min(qd_lim[j], max(-qd_lim[j], qd[b, j]))
+            finite = finite and math.isfinite(q[b, j]) and math.isfinite(qd[b, j])
+        unstable[b] = not finite
+        at_limit[b] = hit and finite
+        for j in range(n):
+            if not finite:
+                q[b, j] = q0[j]
+                qd[b, j] = qd0[j]
+            if wrap[j]:
+                q[b, j] = wrap_angle(q[b, j])
+
+
+@njit(cache=True, nogil=True)
+def bad_actions(a):
+    """The count of non-finite entries of ``a``."""
+    bad = 0
+    for b in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            if not math.isfinite(a[b, j]):
+                bad += 1
+    return bad
+
+
+@kernel(f"int64({_ARMS})")
+def physics_serial(q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim, dt, substeps, method, velocity, gravity_comp,
+                   unstable, at_limit):  # fmt: skip
+    """One control step of every arm, in place: clip ``a[b]`` to [-1, 1]; torque control integrates
+    ``M qdd = a tau_lim (+ g(q)) - c - g - damping qd`` with the model's ``step_work`` one substep at a time
+    (compensation re-evaluated every substep; the damping implicit in semi-implicit Euler, at every stage in
+    RK4); velocity control sets ``qd = a qd_lim`` and ``q += dt qd``. Joints that do not wrap stop at
+    ``q_lim`` (flagged per arm in ``at_limit``); speeds are limited to ``qd_lim``; a state that left the
+    finite numbers is restored and flagged in ``unstable``; wrapping joints are wrapped into [-pi, pi).
+    Returns the count of non-finite actions, having changed nothing if it is not zero (the caller raises)."""
+    bad = bad_actions(a)
+    if bad == 0:
+        arms(0, q.shape[0], q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim, dt, substeps, method, velocity,
+             gravity_comp, unstable, at_limit)  # fmt: skip
+    return bad
+
+
+#: arms a chunk of the parallel build (its work arrays are allocated once a chunk)
+CHUNK = 16
+
+
+@kernel(f"int64({_ARMS})", parallel=True)
+def physics_parallel(q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim, dt, substeps, method, velocity,
+                     gravity_comp, unstable, at_limit):  # fmt: skip
+    """:func:`physics_serial` with the batch split into chunks of :data:`CHUNK` arms, run across the threads."""
+    bad = bad_actions(a)
+    if bad == 0:
+        B = q.shape[0]
+        for c in numba.prange((B + CHUNK - 1) // CHUNK):
+            arms(c * CHUNK, min(B, (c + 1) * CHUNK), q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim, dt, substeps,
+                 method, velocity, gravity_comp, unstable, at_limit)  # fmt: skip
+    return bad
+
+
+@njit(cache=True, nogil=True)
+def reach_arm(b, q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, dims, off, obs, out):
+    """Arm ``b``'s reaching observation fields ``cos q, sin q, qd / qd_lim, tip, target, target - tip`` at the
+    offsets ``off`` and ``out[b] = (reward, distance, reward_dist, reward_ctrl, success)``."""
+    n = q.shape[1]
+    T = np.empty((4, 4))
+    fk_1(q[b], T)
+    for j in range(n):
+        obs[b, off[0] + j] = math.cos(q[b, j])
+        obs[b, off[1] + j] = math.sin(q[b, j])
+        obs[b, off[2] + j] = qd[b, j] / qd_lim[j]
+    d2 = 0.0
+    for i in range(dims.shape[0]):
+        p = T[dims[i], 3]
+        e = target[b, i] - p
+        d2 += e * e
+        obs[b, off[3] + i] = p
+        obs[b, off[4] + i] = target[b, i]
+        obs[b, off[5] + i] = e
+    a2 = 0.0
+    for j in range(n):
+        a2 += a[b, j] * a[b, j]
+    dist = math.sqrt(d2)
+    out[b, 0] = -weight * dist - ctrl_cost * a2
+    out[b, 1] = dist
+    out[b, 2] = -weight * dist
+    out[b, 3] = -ctrl_cost * a2
+    out[b, 4] = 1.0 if dist < threshold else 0.0
+
+
+@kernel(f"void({_REACH})")
+def reach_serial(q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, dims, off, obs, out):
+    """The reaching task's observations and rewards of every arm (:func:`reach_arm`)."""
+    for b in range(q.shape[0]):
+        reach_arm(b, q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, dims, off, obs, out)
+
+
+@kernel(f"void({_REACH})", parallel=True)
+def reach_parallel(q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, dims, off, obs, out):
+    """:func:`reach_serial` across the threads."""
+    for b in numba.prange(q.shape[0]):
+        reach_arm(b, q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, dims, off, obs, out)

@@ -1,0 +1,218 @@
+"""The physics of a batch of arms, apart from any task (in the spirit of dm_control's ``Physics``).
+
+:class:`ArmPhysics` holds ``B`` arms of one robot: the compiled model from :mod:`mr_gym.symbolic`, the joint
+state ``(B, n)``, the integrator settings (a :class:`~mr_gym.envs.sim.SimSpec`), action scaling, joint and
+speed limits, instability checks, and the threads its batched kernels run on. A task
+(:class:`~mr_gym.envs.task.ArmTask`) owns one and adds sampling, observations and rewards.
+
+Torque control integrates the compiled forward dynamics ``qdd = M(q)^{-1} (tau - b qd - c(q, qd) - g(q))``
+(Modern Robotics ch 8.3.3) with viscous joint damping ``b``; the default integrator is semi-implicit Euler
+(velocity, then position), MuJoCo's default, with ``substeps`` per control step, the damping implicit, so it
+is stable for any damping. ``integrator="rk4"`` is available for accuracy. Joint speeds are limited to the
+robot's ``qd_limits`` (a speed limiter, as real controllers have), which also bounds the observations.
+Velocity control (``control="velocity"``) is kinematic: ``q += qd dt`` with ``qd = action * qd_limits``.
+
+The whole step runs in the fused kernels of :mod:`mr_gym.envs.fused`, written around the robot's own model
+kernels and cached on disk beside them, so a fresh process loads them instead of compiling.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from mr_gym.symbolic import compile_model, robots
+from mr_gym.symbolic.checks import check_count, check_flag
+from mr_gym.symbolic.jit.threads import ThreadChoice, on_threads, thread_candidates, usable_cpus
+from mr_gym.symbolic.robots import Robot
+
+from .sim import SimSpec
+
+__all__ = ["FUSED", "PARALLEL_MIN_BATCH", "UNSTABLE", "ArmPhysics", "resolve_robot"]
+
+#: the template of the fused step kernels, cached per robot beside its model
+FUSED = Path(__file__).with_name("fused.py")
+#: batches at least this large are split across the CPU's threads
+PARALLEL_MIN_BATCH = 64
+UNSTABLE = "unstable: the integration left the finite numbers; the last finite state is kept"
+
+
+def resolve_robot(robot, robot_kwargs=None) -> Robot:
+    """A :class:`~mr_gym.symbolic.robots.Robot` from itself, a shipped name (``"planar_2r"``, ``"planar_3r"``,
+    ``"ur5"``, ``"panda"``, ``"ur10"``) or a URDF file (a path ending ``.urdf``), built with ``robot_kwargs``
+    (e.g. ``{"gravity": (0, 0, -9.81)}`` for a table-top planar arm; ``{"tip_link": "tool0"}`` for a URDF)."""
+    if isinstance(robot, Robot):
+        return robot
+    if isinstance(robot, str) and robot in robots.ROBOTS:
+        return robots.ROBOTS[robot](**(robot_kwargs or {}))
+    if isinstance(robot, (str, os.PathLike)) and str(robot).endswith(".urdf"):
+        if not os.path.isfile(robot):
+            raise ValueError(f"robot: no URDF file {str(robot)!r}")
+        return robots.from_urdf(robot, **(robot_kwargs or {}))
+    raise ValueError(f"robot must be a Robot, a URDF file or one of {sorted(robots.ROBOTS)}; got {robot!r}")
+
+
+class ArmPhysics:
+    """``num`` arms of one robot, stepped together; see the module docstring.
+
+    ``sim`` (or its fields ``dt``, ``substeps``, ``integrator``, ``damping`` one by one; unset fields come
+    from the robot) says how they are integrated; ``threads`` fixes the thread count of the batched
+    kernels (left out, each kernel chooses from its own timings: :attr:`thread_choices`).
+    """
+
+    def __init__(
+        self,
+        num: int = 1,
+        robot="planar_2r",
+        *,
+        control: str = "torque",
+        sim: SimSpec | None = None,
+        dt: float | None = None,
+        substeps: int | None = None,
+        integrator: str | None = None,
+        damping=None,
+        gravity_compensation: bool = False,
+        robot_kwargs: dict | None = None,
+        threads: int | None = None,
+    ):
+        self.robot = resolve_robot(robot, robot_kwargs)
+        self.model = compile_model(self.robot, progress=True)
+        self.num = int(num)
+        if self.num < 1:
+            raise ValueError(f"num_envs must be at least 1; got {num!r}")
+        if control not in ("torque", "velocity"):
+            raise ValueError(f"control must be 'torque' or 'velocity'; got {control!r}")
+        fields = {"dt": dt, "substeps": substeps, "integrator": integrator, "damping": damping}
+        if sim is None:
+            sim = SimSpec.for_robot(self.robot, **fields)
+        elif any(v is not None for v in fields.values()):
+            raise ValueError("pass either sim= or its fields (dt, substeps, integrator, damping), not both")
+        elif not isinstance(sim, SimSpec) or sim.damping.shape != (self.robot.n,):
+            raise ValueError(f"sim must be a SimSpec with one damping value a joint ({self.robot.n}); got {sim!r}")
+        self.sim = sim
+        self._damping = np.array(sim.damping, dtype=np.float64)  # a writeable copy: what the kernel reads
+        if sim.integrator == "rk4" and np.any(sim.damping > 0):
+            self._check_explicit_damping()
+        self.control = control
+        n = self.n = self.robot.n
+        self.gravity_compensation = check_flag("gravity_compensation", gravity_compensation)
+        self.tau_limits = self.robot.tau_limits.copy()
+        self.qd_limits = self.robot.qd_limits.copy()
+        #: revolute joints with a full turn of range wrap into [-pi, pi); the others stop at their limits
+        self.wrap = np.array(self.robot.wraps, dtype=bool)  # writeable C copies: what the kernels take
+        self.q_limits = np.array(self.robot.q_limits, dtype=np.float64)
+        # within_limits' bounds: a wrapping joint is not clipped (one np.clip a call, not np.where of two)
+        self._clip_low = np.where(self.wrap, -np.inf, self.q_limits[:, 0])
+        self._clip_high = np.where(self.wrap, np.inf, self.q_limits[:, 1])
+        self.q = np.zeros((self.num, n))
+        self.qd = np.zeros((self.num, n))
+        self.t = np.zeros(self.num)  # time since reset, seconds
+        self.unstable = np.zeros(self.num, bool)
+        self.at_limit = np.zeros(self.num, bool)  # some joint at its position stop after the last step
+        self.a = np.zeros((self.num, n))  # the last clipped action
+        if threads is not None:
+            check_count("threads", threads, most=numba.config.NUMBA_NUM_THREADS)
+        self.requested_threads = threads
+        #: the fused kernels of this robot (:mod:`mr_gym.envs.fused`), loaded from the disk cache
+        self.fused = self.model.companion(FUSED)
+        #: name -> the :class:`~mr_gym.symbolic.jit.threads.ThreadChoice` running that batched kernel
+        self.thread_choices: dict[str, ThreadChoice] = {}
+        self._kernel_of: dict[str, str] = {}  # thread choice name -> fused kernel name
+        self._physics = self.thread_choice("physics", "physics")
+
+    def thread_choice(self, name: str, kernel: str) -> ThreadChoice:
+        """The fused kernel ``kernel`` (``<kernel>_serial`` / ``<kernel>_parallel``), as :attr:`thread_choices`
+        ``[name]``, on the threads asked for
+        (``threads=``), else on whichever count its timings favour (:class:`~mr_gym.symbolic.jit.threads.ThreadChoice`;
+        batches under :data:`PARALLEL_MIN_BATCH` stay serial)."""
+        if self.requested_threads is not None:
+            counts = [self.requested_threads]
+        elif self.num < PARALLEL_MIN_BATCH:
+            counts = [1]
+        else:
+            counts = thread_candidates(usable_cpus())
+        builds = {
+            k: on_threads(self.fused[f"{kernel}_parallel"], k) if k > 1 else self.fused[f"{kernel}_serial"]
+            for k in counts
+        }
+        choice = self.thread_choices[name] = ThreadChoice(builds)
+        self._kernel_of[name] = kernel
+        return choice
+
+    # the compiled kernels are not state: a copy (pickle, deepcopy, a subprocess) loads them again from the cache
+    def __getstate__(self):
+        d = self.__dict__.copy()
+        for k in ("fused", "thread_choices", "_physics"):
+            del d[k]
+        return d
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self.fused = self.model.companion(FUSED)
+        self.thread_choices = {}
+        for name, kernel in list(self._kernel_of.items()):
+            self.thread_choice(name, kernel)
+        self._physics = self.thread_choices["physics"]
+
+    def _check_explicit_damping(self):
+        """RK4 evaluates the damping explicitly: it is stable only while ``h * lambda_max(M^-1 B) < 2.78``. Past
+        that the motion would be an artefact of the integrator (the speed limiter would hide the blow-up), so
+        it is refused here; semi-implicit Euler treats damping implicitly and takes any."""
+        import scipy.linalg
+
+        lim = np.clip(self.robot.q_limits, -math.pi, math.pi)
+        qs = np.random.default_rng(0).uniform(lim[:, 0], lim[:, 1], (64, self.robot.n))
+        B = np.diag(self.sim.damping)
+        rate = max(scipy.linalg.eigh(B, M, eigvals_only=True).max() for M in self.model.mass_matrix(qs))
+        if self.sim.dt / self.sim.substeps * rate > 2.5:
+            need = math.ceil(self.sim.dt * rate / 2.5)
+            raise ValueError(
+                f"damping {self.sim.damping.tolist()} is too stiff for integrator='rk4' at a substep of "
+                f"{self.sim.dt / self.sim.substeps:g} s (h * lambda_max(M^-1 B) = {self.sim.dt / self.sim.substeps * rate:.3g} "
+                f"> 2.5); use integrator='euler' (damping implicit) or substeps >= {need}"
+            )
+
+    @property
+    def threads(self) -> dict[str, int]:
+        """The thread count each batched kernel runs on now (``{"physics": 1, "observe": 2}``)."""
+        return {name: c.threads for name, c in self.thread_choices.items()}
+
+    # the simulation settings, read from the spec
+    dt = property(lambda self: self.sim.dt, doc="Seconds a control step.")
+    substeps = property(lambda self: self.sim.substeps, doc="Integrator steps a control step.")
+    integrator = property(lambda self: self.sim.integrator, doc="``'euler'`` (semi-implicit) or ``'rk4'``.")
+    damping = property(lambda self: self.sim.damping, doc="Viscous joint damping, ``(n,)``.")
+
+    def advance(self, action) -> None:
+        """Integrate one control step ``dt`` under ``action`` (in place); see the module docstring."""
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self.a.shape:
+            if not (self.num == 1 and a.shape == (self.n,)):
+                raise ValueError(
+                    f"action must have shape {(self.n,) if self.num == 1 else self.a.shape}; got {a.shape}"
+                )
+        self.a[...] = a
+        sim = self.sim
+        bad = self._physics(
+            self.q, self.qd, self.a, self.tau_limits, self.qd_limits, self._damping, self.wrap, self.q_limits,
+            sim.dt, sim.substeps, sim.method, self.control == "velocity", self.gravity_compensation, self.unstable,
+            self.at_limit,
+        )  # fmt: skip
+        if bad:
+            raise ValueError(f"action contains NaN or infinite entries ({bad})")
+        self.t += sim.dt
+
+    def within_limits(self, q):
+        """``q`` with its non-wrapping joints clipped into their limits (for sampled starts and goals)."""
+        return np.clip(q, self._clip_low, self._clip_high)
+
+    def restart(self, i) -> None:
+        """Arm ``i``'s clock, flags and last action back to zero (its state is the task's to sample)."""
+        self.t[i] = 0.0
+        self.unstable[i] = False
+        self.at_limit[i] = False
+        self.a[i] = 0.0

@@ -1,0 +1,135 @@
+"""The task base every mr-gym environment shares (in the spirit of dm_control's ``Task``).
+
+A task (:class:`ArmTask`) owns the physics of its batch of arms (:class:`~mr_gym.envs.physics.ArmPhysics`)
+and adds what the task is: how each episode starts (:meth:`ArmTask.sample`), the observations and rewards
+(:meth:`ArmTask.compute`, in fused kernels writing into preallocated buffers) and the ``reset`` options it
+takes. The tasks themselves are in :mod:`mr_gym.envs.tasks`; the Gymnasium classes around a task are in
+:mod:`mr_gym.envs.env`.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+
+from mr_gym.symbolic.checks import check_number
+
+from .physics import UNSTABLE, ArmPhysics
+
+__all__ = ["ArmTask"]
+
+
+class ArmTask:
+    """A batch of ``num`` arms (:attr:`physics`) and one task on them (subclasses define the task).
+
+    Physics arguments (``robot``, ``control``, ``sim`` or its fields, ``gravity_compensation``,
+    ``robot_kwargs``, ``threads``) go to :class:`~mr_gym.envs.physics.ArmPhysics`. Subclasses set ``layout``
+    (an :class:`~mr_gym.envs.layout.ObsLayout`), ``single_observation_space`` and ``info_keys``, and
+    implement :meth:`sample` and :meth:`compute`.
+    """
+
+    name = "arm"
+    #: names of the columns 1.. of ``out`` (column 0 is the reward, the last the success flag)
+    info_keys: tuple = ()
+    #: the ``reset(options=...)`` keys a task takes, each with its kind: ``"joints"`` (``(n,)``, non-wrapping
+    #: joints within their limits), ``"speeds"`` (``(n,)``, within ``qd_limits``), ``"point"`` (a task-space
+    #: point, ``(len(dims),)``, within the arm's reach)
+    reset_options: dict = {}
+    single_observation_space: gym.Space
+    #: the physics a task runs on; the task takes its keyword arguments too
+    physics_class = ArmPhysics
+
+    def __init__(self, num: int = 1, robot="planar_2r", *, ctrl_cost: float = 1e-3, **physics):
+        self.physics = self.physics_class(num, robot, **physics)
+        self.ctrl_cost = check_number("ctrl_cost", ctrl_cost)
+        self.out = np.zeros((self.physics.num, len(self.info_keys) + 2))
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (self.physics.n,), np.float32)
+
+    # ----- what subclasses provide
+    def sample(self, i: int, rng: np.random.Generator, options: dict) -> None:
+        """Start arm ``i``'s episode: its state and the task's own (target, reference), with ``options`` applied."""
+        raise NotImplementedError
+
+    def compute(self) -> None:
+        """Fill ``self.obs`` and ``self.out`` (reward, info columns, success) from the state and the last action."""
+        raise NotImplementedError
+
+    def render_targets(self, i: int) -> dict:
+        """What the renderer draws beside arm ``i`` (``"target"`` point, ``"reference"`` configuration)."""
+        return {}
+
+    def alloc_obs(self) -> None:
+        """The observation buffer, ``(num, layout.size)`` float32, that :meth:`compute` writes."""
+        self.obs = np.zeros((self.physics.num, self.layout.size), np.float32)
+
+    # ----- options
+    def checked_options(self, options) -> dict:
+        """``reset`` options as float arrays, each checked (shape, finite, within limits or reach); an unknown
+        key or a bad value is a ``ValueError`` that names it. Nothing is reset unless all of them pass."""
+        if options is None:
+            return {}
+        if not isinstance(options, dict):
+            raise ValueError(f"options must be a dict; got {type(options).__name__}")
+        unknown = sorted(set(options) - set(self.reset_options))
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {unknown}; this task takes {sorted(self.reset_options)}")
+        p = self.physics
+        out = {}
+        for key, value in options.items():
+            kind = self.reset_options[key]
+            shape = (len(self.dims),) if kind == "point" else (p.n,)
+            try:
+                a = np.array(value, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise ValueError(f"options[{key!r}] must be numbers of shape {shape}; got {value!r}") from None
+            if a.shape != shape:
+                raise ValueError(f"options[{key!r}] must have shape {shape}; got {a.shape}")
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"options[{key!r}] contains NaN or infinite entries: {a.tolist()}")
+            lim = p.q_limits
+            if kind == "joints" and np.any(~p.wrap & ((a < lim[:, 0]) | (a > lim[:, 1]))):
+                raise ValueError(f"options[{key!r}] = {a.tolist()} leaves the joint limits {lim.tolist()}")
+            if kind == "speeds" and np.any(np.abs(a) > p.qd_limits):
+                raise ValueError(f"options[{key!r}] = {a.tolist()} exceeds the speed limits {p.qd_limits.tolist()}")
+            if kind == "point" and np.linalg.norm(a) > self.reach:
+                raise ValueError(f"options[{key!r}] = {a.tolist()} is out of the arm's reach ({self.reach:.3g})")
+            out[key] = a
+        return out
+
+    # ----- the API the envs call
+    def reset(self, idx, rngs, options=None) -> None:
+        options = self.checked_options(options)
+        for i in idx:
+            self.physics.restart(i)
+            self.sample(i, rngs[i], options)
+        self.compute()
+
+    def step(self, action):
+        """Advance, then ``(reward (B,), terminated (B,))``; the observations are in ``self.obs``."""
+        self.physics.advance(action)
+        self.compute()
+        return self.out[:, 0].copy(), self.physics.unstable.copy()
+
+    def observe(self):
+        """The observations of every arm, copied."""
+        return self.obs.copy()
+
+    def info(self, i=None) -> dict:
+        """The step's info: per arm ``i`` as Python scalars, or all as arrays."""
+        p = self.physics
+        if i is None:
+            d = {k: self.out[:, c + 1].copy() for c, k in enumerate(self.info_keys)}
+            d["is_success"] = self.out[:, -1] > 0.5
+            if not p.wrap.all():
+                d["at_limit"] = p.at_limit.copy()
+            if p.unstable.any():
+                d["reason"] = np.where(p.unstable, UNSTABLE, "")
+            return d
+        row = self.out[i]
+        d = {k: float(row[c + 1]) for c, k in enumerate(self.info_keys)}
+        d["is_success"] = bool(row[-1] > 0.5)
+        if not p.wrap.all():
+            d["at_limit"] = bool(p.at_limit[i])
+        if p.unstable[i]:
+            d["reason"] = UNSTABLE
+        return d

@@ -1,0 +1,94 @@
+"""The callbacks a run learns with: the learning curve (``curve.json``) and checkpoints (``checkpoints/``)."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+from ..baselines import evaluate
+from .config import RunConfig
+from .evaluation import deterministic_policy
+from .rundir import checkpoint_path, write_state
+
+__all__ = ["checkpoint_callback", "curve_callback", "time_to"]
+
+
+def time_to(points, success: float = 0.9) -> dict | None:
+    """The first curve point at ``success`` or better: ``{"timesteps", "seconds"}``; ``None`` if none is."""
+    for p in points:
+        if p["success_rate"] >= success:
+            return {"timesteps": p["timesteps"], "seconds": p.get("seconds")}
+    return None
+
+
+def curve_callback(config: RunConfig, out: Path, every: int, episodes: int):
+    """The learning-curve callback of a run (an SB3 ``BaseCallback``; stable-baselines3 imported here)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class LearningCurve(BaseCallback):
+        """Every ``every`` steps: ``episodes`` seeded evaluation episodes at once (a native vector env) ->
+        ``curve.json``: success rate and return against steps and against ``seconds``, the wall-clock time of
+        training so far (the evaluations themselves not counted)."""
+
+        def __init__(self):
+            super().__init__()
+            self.points = []
+            self.next = 0
+            self.seconds_before = 0.0  # training time of earlier sessions of a resumed run
+            self.eval_seconds = 0.0
+            self.t0 = None
+
+        def _on_training_start(self):
+            self.t0 = time.perf_counter()
+            self.eval_seconds = 0.0
+
+        def seconds(self) -> float:
+            return self.seconds_before + time.perf_counter() - self.t0 - self.eval_seconds
+
+        def record(self, model, timesteps: int):
+            """Evaluate ``model`` now and add the point (also the final point, after learning)."""
+            seconds = self.seconds() if self.t0 is not None else self.seconds_before
+            t = time.perf_counter()
+            r = evaluate(config.env, deterministic_policy(model), episodes=episodes, seed=config.seed + 10_000,
+                         batched=True, **config.env_kwargs)  # fmt: skip
+            self.eval_seconds += time.perf_counter() - t
+            self.points.append({"timesteps": int(timesteps), "seconds": round(seconds, 2), **r})
+            (out / "curve.json").write_text(json.dumps(self.points, indent=1))
+            return r
+
+        def _on_step(self):
+            if self.num_timesteps >= self.next:
+                self.next += every
+                r = self.record(self.model, self.num_timesteps)
+                self.logger.record("eval/success_rate", r["success_rate"])
+                self.logger.record("eval/mean_return", r["mean_return"])
+            return True
+
+    return LearningCurve()
+
+
+def checkpoint_callback(out: Path, every: int, off_policy: bool):
+    """Every ``every`` calls: ``checkpoints/model_STEPS_steps.zip``, the replay buffer (off-policy; the latest
+    only, it is large) and ``state.json`` naming the checkpoint, each written whole before it is named."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Checkpoints(BaseCallback):
+        def _on_step(self):
+            if self.n_calls % every == 0:
+                self.save()
+            return True
+
+        def save(self):
+            folder = out / "checkpoints"
+            folder.mkdir(exist_ok=True)
+            steps = int(self.model.num_timesteps)
+            if off_policy:
+                self.model.save_replay_buffer(folder / "replay_buffer.tmp.pkl")
+                os.replace(folder / "replay_buffer.tmp.pkl", folder / "replay_buffer.pkl")
+            self.model.save(folder / "model.tmp.zip")
+            os.replace(folder / "model.tmp.zip", checkpoint_path(out, steps))
+            write_state(out, checkpoint=steps, replay_buffer_steps=steps if off_policy else None)
+
+    return Checkpoints()

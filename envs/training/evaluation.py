@@ -1,0 +1,57 @@
+"""A trained policy on seeded episodes beside the model-based baseline and a random policy, and as a GIF."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..baselines import RandomPolicy, baseline_for, evaluate
+from .errors import RunError, count
+from .rundir import load_run
+
+__all__ = ["compare", "deterministic_policy", "evaluate_run", "policy_gif", "render_run"]
+
+
+def deterministic_policy(model):
+    """A policy factory (``env -> obs -> action``, as :func:`~mr_gym.envs.baselines.evaluate` takes) of the
+    model's deterministic action."""
+    return lambda env: lambda obs: model.predict(obs, deterministic=True)[0]
+
+
+def compare(env_id, model, episodes, seed=0, env_kwargs=None) -> list[dict]:
+    """The trained policy, the model-based baseline and a random policy on the same seeded episodes."""
+    count("--episodes", episodes)
+    rows = []
+    policies = (("trained", deterministic_policy(model)), ("model-based", baseline_for), ("random", RandomPolicy))
+    for name, factory in policies:
+        batched = name == "trained"  # a network takes a batch; the baselines steer one arm at a time
+        r = evaluate(env_id, factory, episodes=episodes, seed=seed, batched=batched, **(env_kwargs or {}))
+        rows.append({"policy": name, **r})
+    return rows
+
+
+def evaluate_run(run, episodes: int = 100, seed: int = 0, checkpoint: int | None = None) -> list[dict]:
+    """A trained run folder's policy (or its checkpoint after ``checkpoint`` steps) beside the model-based
+    baseline and a random policy (``episodes`` checked by :func:`compare`, before the model is loaded)."""
+    count("--episodes", episodes)
+    config, model = load_run(run, checkpoint)
+    return compare(config.env, model, episodes, seed, config.env_kwargs)
+
+
+def policy_gif(env_id, model, path, env_kwargs=None):
+    """A GIF of one seeded episode of ``model``'s deterministic policy at ``path``."""
+    from ..gifs import episode_frames, write_gif
+
+    frames, dt = episode_frames(env_id, policy_factory=deterministic_policy(model), env_kwargs=env_kwargs)
+    write_gif(frames, Path(path), dt, 240)
+
+
+def render_run(run, gif=None) -> Path:
+    """A GIF of one seeded episode of a trained run's policy (default ``RUN/policy.gif``; folders are created)."""
+    config, model = load_run(run)
+    path = Path(gif or Path(run) / "policy.gif")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        policy_gif(config.env, model, path, config.env_kwargs)
+    except OSError as e:
+        raise RunError(f"cannot write {path} ({e.strerror or e})") from None
+    return path

@@ -1,0 +1,34 @@
+"""The vector env a run trains on: the batched physics for many arms, SB3's ``DummyVecEnv`` for one."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+from .config import RunConfig
+from .errors import RunError
+
+__all__ = ["make_vec_env", "run_vec_env"]
+
+
+def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs=None):
+    """``n_envs > 1``: the batched physics through :class:`~mr_gym.envs.sb3.SB3VecEnv`; else one env in a
+    ``DummyVecEnv``. Either way under SB3's ``VecMonitor`` (episode returns for the logs)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
+
+    from ..sb3 import SB3VecEnv
+
+    env_kwargs = env_kwargs or {}
+    if n_envs > 1:
+        venv = SB3VecEnv(env_id, num_envs=n_envs, seed=seed, **env_kwargs)
+    else:
+        venv = DummyVecEnv([lambda: gym.make(env_id, **env_kwargs)])
+        venv.seed(seed)
+    return VecMonitor(venv)
+
+
+def run_vec_env(config: RunConfig):
+    """:func:`make_vec_env` of a run's config; an env argument the env itself refuses is a :class:`RunError`."""
+    try:
+        return make_vec_env(config.env, config.n_envs, config.seed, config.env_kwargs)
+    except (ValueError, TypeError) as e:
+        raise RunError(f"{config.env} with {config.env_kwargs}: {e}") from None
