@@ -18,6 +18,8 @@ kernels and cached on disk beside them, so a fresh process loads them instead of
 
 from __future__ import annotations
 
+import contextlib
+import json
 import math
 import os
 from pathlib import Path
@@ -27,6 +29,7 @@ import numpy as np
 
 from mr_gym.symbolic import compile_model, robots
 from mr_gym.symbolic.checks import check_count, check_flag
+from mr_gym.symbolic.compiler.cache import write_atomic
 from mr_gym.symbolic.jit.threads import ThreadChoice, on_threads, thread_candidates, usable_cpus
 from mr_gym.symbolic.robots import Robot
 
@@ -139,9 +142,31 @@ class ArmPhysics:
             k: on_threads(self.fused[f"{kernel}_parallel"], k) if k > 1 else self.fused[f"{kernel}_serial"]
             for k in counts
         }
-        choice = self.thread_choices[name] = ThreadChoice(builds)
+        key = f"{kernel} B={self.num} cpus={max(counts)}"
+        choice = self.thread_choices[name] = ThreadChoice(
+            builds, prior=self._choices_made().get(key), on_choice=lambda k: self._remember(key, k)
+        )
         self._kernel_of[name] = kernel
         return choice
+
+    def _choices_file(self) -> Path:
+        return self.fused.path.with_suffix(".threads.json")
+
+    def _choices_made(self) -> dict:
+        """The thread choices earlier processes made for these kernels (by kernel, batch size and CPUs), so a
+        new process runs the chosen build from its first step."""
+        try:
+            made = json.loads(self._choices_file().read_text())
+        except (OSError, ValueError):
+            return {}
+        return {k: v for k, v in made.items() if isinstance(v, int)} if isinstance(made, dict) else {}
+
+    def _remember(self, key: str, threads: int) -> None:
+        made = self._choices_made()
+        if made.get(key) != threads:
+            made[key] = threads
+            with contextlib.suppress(OSError):  # a read-only cache remembers nothing
+                write_atomic(self._choices_file(), json.dumps(made, indent=0, sort_keys=True), checksum=False)
 
     # the compiled kernels are not state: a copy (pickle, deepcopy, a subprocess) loads them again from the cache
     def __getstate__(self):

@@ -49,6 +49,26 @@ def test_calibrates_then_runs_the_fastest_build():
     assert set(fake.ran) == {2}
 
 
+def test_a_prior_runs_from_the_first_call_and_a_wrong_one_is_corrected():
+    """A choice remembered from an earlier process runs from the first call (no calibration); after ``first_gap``
+    seconds of its running the others are timed, and a faster one takes over; every choice is reported."""
+    fake = FakeKernels({1: 1.0, 2: 3.0})  # the prior (2 threads) is wrong here: one thread is faster
+    made = []
+    choice = fake.choice(window=2, span=0.0, first_gap=5.0, prior=2, on_choice=made.append)
+    assert choice.calibrated and choice.threads == 2
+    for _ in range(2):  # ran at once, nothing timed against it yet
+        assert choice(0) == 2
+    assert fake.ran == [2, 2]
+    for _ in range(10):
+        choice(0)
+    assert choice.threads == 1 and made == [1]  # re-timed after 5 s of running, and replaced
+    assert fake.ran[:2] == [2, 2] and 1 in fake.ran
+    right = FakeKernels({1: 3.0, 2: 1.0}).choice(prior=2, on_choice=made.append)
+    assert right.threads == 2 and right(0) == 2 and made == [1]  # a right prior stands; nothing new reported
+    ignored = FakeKernels({1: 1.0, 2: 1.0}).choice(prior=8)  # not a build: calibration as usual
+    assert not ignored.calibrated
+
+
 def test_follows_a_change_and_backs_off_while_the_choice_stands():
     fake = FakeKernels({1: 2.0, 2: 1.0})  # quiet: the parallel build is twice as fast
     choice = fake.choice(window=2, span=0.0, first_gap=8.0, max_gap=64.0)

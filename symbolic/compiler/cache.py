@@ -130,7 +130,8 @@ def write_atomic(path: Path, text: str, checksum: bool = True) -> None:
 
 
 def _numba_files(path: Path) -> list[Path]:
-    return sorted((path.parent / "__pycache__").glob(f"{path.stem}.*"))
+    """numba's cache files of the module at ``path`` (not its temporary ``*.tmp.<pid>`` files mid-write)."""
+    return sorted(f for f in (path.parent / "__pycache__").glob(f"{path.stem}.*") if ".tmp" not in f.name)
 
 
 def _manifest(path: Path) -> Path:
@@ -152,14 +153,13 @@ def _sums(path: Path) -> dict:
 
 
 def record_numba_cache(path: Path) -> None:
-    """Add numba's new cache files of the module (kernels compiled in this process) to its manifest of
-    SHA-256 sums, under the module's lock. A read-only cache records nothing (numba wrote elsewhere)."""
+    """Record the SHA-256 sum of each of numba's cache files of the module as it is now, after kernels were
+    compiled in this process, under the module's lock. numba writes each file whole (a temporary file, then a
+    rename) and rewrites an index when it adds a kernel's overload, so the sums are taken afresh each time,
+    the last writer's; temporary files are never recorded. A read-only cache records nothing."""
     try:
         with locked(path.with_name(path.name + ".lock")):
-            sums = _sums(path)
-            for f in _numba_files(path):
-                if f.name not in sums:
-                    sums[f.name] = hashlib.sha256(f.read_bytes()).hexdigest()
+            sums = {f.name: hashlib.sha256(f.read_bytes()).hexdigest() for f in _numba_files(path)}
             write_atomic(_manifest(path), json.dumps(sums, indent=0), checksum=False)
     except OSError:
         pass

@@ -184,6 +184,11 @@ class KernelSet:
         except KeyError as e:
             raise AttributeError(str(e)) from None
 
+    @property
+    def path(self) -> Path:
+        """The generated module these kernels are in (numba's cache of them is beside it)."""
+        return self._path
+
     def __iter__(self):
         return iter(self._module.SIGNATURES)
 

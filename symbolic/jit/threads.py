@@ -83,6 +83,11 @@ class ThreadChoice:
     ``max_gap`` (so re-timing a slow build costs at most about ``span / max_gap`` of the time, times its
     slowdown: 0.1 % at the defaults for a build twice as slow).
 
+    ``prior`` (a count among the builds' keys, e.g. the choice a previous process made for the same kernel and
+    batch) skips the first calibration: that build runs from the first call, and the others are timed after
+    ``first_gap`` seconds as above, so a wrong prior costs at most that. ``on_choice(threads)`` is called
+    whenever a choice is made.
+
     ``threads`` is the count in use; ``cost`` the latest mean seconds a call of each; ``history`` the
     choices made, as ``(call, threads)``.
     """
@@ -97,6 +102,8 @@ class ThreadChoice:
         max_gap: float = 32.0,
         margin: float = 0.1,
         clock=time.perf_counter,
+        prior: int | None = None,
+        on_choice=None,
     ):
         if not builds:
             raise ValueError("builds must hold at least one kernel")
@@ -115,6 +122,11 @@ class ThreadChoice:
         self._calibrating = True
         self._ran = 0.0  # seconds the kept build has run since the last measurement
         self._turn = 0
+        self._on_choice = on_choice
+        if prior is not None and prior in self.builds and len(self.options) > 1:
+            self.threads = prior
+            self._queue = []
+            self._calibrating = False
 
     @property
     def calibrated(self) -> bool:
@@ -134,7 +146,8 @@ class ThreadChoice:
         if self._timing is not None:
             self._time(k, dt)
         else:
-            self.cost[k] += 0.1 * (dt - self.cost[k])
+            # a moving average of the kept build's calls (from its first call, when it came from a prior)
+            self.cost[k] = dt if math.isinf(self.cost[k]) else self.cost[k] + 0.1 * (dt - self.cost[k])
             self._ran += dt
             if self._ran >= self.gap:
                 others = [j for j in self.options if j != self.threads]
@@ -171,3 +184,5 @@ class ThreadChoice:
     def _choose(self, k):
         self.history.append((self.calls, k))
         self.threads = k
+        if self._on_choice is not None:
+            self._on_choice(k)
