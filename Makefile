@@ -1,5 +1,5 @@
 # Two commands do all the set-up on a fresh machine:
-#   make demo   - creates .venv, installs mr-gym, runs the main job on its embedded default
+#   make demo   - creates .venv, installs mr-gym with its core dependencies only, runs the main job on its default
 #   make test   - creates .venv, installs mr-gym with its test extras, runs the whole test suite
 VENV   ?= .venv
 PYTHON ?= python3
@@ -23,7 +23,15 @@ $(VENV)/.installed-%: pyproject.toml
 	$(PY) -m pip install -q -e ".[$*]"
 	touch $@
 
-demo: $(VENV)/.installed-dev
+# the demo imports only mr-gym's core (the math, the envs, the model-based baselines): no torch, no [dev]
+$(VENV)/.installed-demo: pyproject.toml
+	@echo "make demo: installing mr-gym and its core dependencies into $(VENV) (numpy, scipy, sympy, symengine, numba, gymnasium, pillow, yourdfpy)"
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e .
+	touch $@
+
+demo: $(VENV)/.installed-demo
 	$(PY) -m mr_gym
 
 # the site's test (tests/test_site.py) opens its pages in a real headless Chromium: Debian's, installed here

@@ -2,15 +2,16 @@
 
     mr-gym train --env mr/Reach2R-v0 --algo sac --timesteps 50000 --seed 0 --out runs/reach2r-sac
     mr-gym train --resume runs/reach2r-sac     # after Ctrl-C or a crash: on to the run's total steps
+    mr-gym train --check --env mr/Reach2R-v0 --algo ppo --out runs/x   # check and build everything, write nothing
     mr-gym eval --run runs/reach2r-sac [--episodes 100] [--checkpoint STEPS]
     mr-gym render --run runs/reach2r-sac [--gif runs/reach2r-sac/policy.gif]
     mr-gym zoo-config --algo ppo --out ppo.yml   # rl-zoo3 hyperparameters from the tuned ones
     mr-gym demo
 
-This module only parses the command line into :mod:`mr_gym.envs.training`'s types; a run that
-cannot be done is one line ``mr-gym: ...`` on stderr and exit status 2 (an interrupted run: 130,
-after saving it). Tuned defaults per env
-and algorithm are in ``envs/hyperparams.toml``.
+This module only parses the command line into :mod:`mr_gym.envs.training`'s types. Bad input — an argument
+argparse refuses, or a run that cannot be done — is one line ``mr-gym: ...`` on stderr and exit status 2, with
+nothing written (an interrupted run: 130, after saving it). Tuned defaults per env and algorithm are in
+``envs/hyperparams.toml``.
 """
 
 from __future__ import annotations
@@ -24,8 +25,23 @@ from .training import ALGORITHMS, RunConfig, RunError, RunInterrupted, TrainOpti
 __all__ = ["main", "parser"]
 
 
+class _Parser(argparse.ArgumentParser):
+    """``argparse`` with the CLI's one-line refusal (``mr-gym: train: argument --seed: invalid int value: 'x'``)
+    in place of its usage text; subcommands' parsers are of this class too."""
+
+    def error(self, message):
+        where = self.prog.removeprefix("mr-gym").strip()
+        _refuse(f"{where + ': ' if where else ''}{message} (see {self.prog} --help)")
+
+
+def _refuse(message: str, status: int = 2):
+    """The one line ``mr-gym: MESSAGE`` on stderr (line breaks in it shown as ``\\n``), then exit ``status``."""
+    print("mr-gym: " + message.replace("\r", "\\r").replace("\n", "\\n"), file=sys.stderr)
+    raise SystemExit(status) from None
+
+
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="mr-gym", description=__doc__.splitlines()[0])
+    ap = _Parser(prog="mr-gym", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     t = sub.add_parser("train", help="train an agent; writes a run folder")
     t.add_argument("--env", help=f"one of {', '.join(ALL_IDS)}")
@@ -45,6 +61,8 @@ def parser() -> argparse.ArgumentParser:
                    help="seeded episodes each (run at once in a vector env)")  # fmt: skip
     t.add_argument("--threads", type=int, default=1, help="torch threads (1 is fastest for small networks)")
     t.add_argument("--force", action="store_true", help="overwrite a run folder that holds this same run")
+    t.add_argument("--check", action="store_true",
+                   help="check everything and build the env and model, then exit 0 without training or writing")  # fmt: skip
     t.add_argument("--no-progress", action="store_true")
     e = sub.add_parser("eval", help="evaluate a trained run beside the baseline and a random policy")
     e.add_argument("--run", required=True)
@@ -75,7 +93,9 @@ def _run(args) -> None:
         given = [f for f in ("env", "algo", "out") if getattr(args, f) is not None]
         if given or args.hp or args.env_kwarg:
             raise RunError(f"--resume continues a run as its config.json says; drop {', '.join(given) or '--hp'}")
-        training.resume(args.resume, _options(args))
+        training.resume(args.resume, _options(args), check=args.check)
+        if args.check:
+            print(f"mr-gym: --resume {args.resume} checked; nothing written")
     elif args.cmd == "train":
         missing = [f"--{f}" for f in ("env", "algo", "out") if getattr(args, f) is None]
         if missing:
@@ -84,7 +104,9 @@ def _run(args) -> None:
             args.env, args.algo, overrides=parse_pairs(args.hp, "--hp"), timesteps=args.timesteps, seed=args.seed,
             n_envs=args.n_envs, env_kwargs=parse_pairs(args.env_kwarg, "--env-kwarg"),
         )  # fmt: skip
-        training.train(config, args.out, _options(args))
+        training.train(config, args.out, _options(args), check=args.check)
+        if args.check:
+            print(f"mr-gym: checked; nothing written. {training.train_command(config, args.out)}")
     elif args.cmd == "eval":
         from .baselines import table
 
@@ -102,13 +124,12 @@ def _run(args) -> None:
 
 
 def main(argv=None) -> int:
-    """The console script: 0 on success; a run that cannot be done exits with status 2 after one line on stderr."""
+    """The console script: 0 on success; bad input exits with status 2 after one line ``mr-gym: ...`` on stderr."""
     args = parser().parse_args(argv)
     try:
         _run(args)
     except RunError as e:
-        print(f"mr-gym: {e}", file=sys.stderr)
-        raise SystemExit(130 if isinstance(e, RunInterrupted) else 2) from None
+        _refuse(str(e), 130 if isinstance(e, RunInterrupted) else 2)
     return 0
 
 

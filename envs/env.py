@@ -132,6 +132,14 @@ class ArmVectorEnv(_Frames, VectorEnv):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50, "autoreset_mode": AutoresetMode.NEXT_STEP}
     task_class: type[ArmTask] = ArmTask
 
+    def __init_subclass__(cls, **kwargs):
+        """Every subclass names Gymnasium's ``VectorEnv`` among its direct bases, as this class does: clients
+        that tell an env's kind from the classes it directly derives from (skrl's ``wrap_env``) see a
+        Gymnasium vector env. The method resolution order is unchanged (``VectorEnv`` already follows)."""
+        super().__init_subclass__(**kwargs)
+        if VectorEnv not in cls.__bases__:
+            cls.__bases__ = (*cls.__bases__, VectorEnv)
+
     def __init__(
         self,
         num_envs: int = 1,
@@ -238,5 +246,66 @@ class ArmVectorEnv(_Frames, VectorEnv):
             return None
         return tuple(self._frame(i) for i in range(self.num_envs))
 
+    # SyncVectorEnv's call / get_attr / set_attr. The sub-envs of a native batch are rows of one task, not
+    # objects: each answers from the vector env, and what they share is the vector env's own attribute.
+    _SINGLE = {"observation_space": "single_observation_space", "action_space": "single_action_space"}
+
+    def call(self, name: str, *args, **kwargs) -> tuple[Any, ...]:
+        """``name`` of each sub-env, one result a sub-env, as ``SyncVectorEnv.call``: ``"render"`` gives each
+        sub-env's frame; an attribute (not a method) gives :meth:`get_attr`'s values. Other methods act on the
+        whole batch, not on one sub-env, and are refused: call them on the vector env itself."""
+        if name == "render":
+            frames = self.render(*args, **kwargs)
+            return (None,) * self.num_envs if frames is None else frames
+        values = self.get_attr(name)
+        if callable(values[0]):
+            raise AttributeError(
+                f"call({name!r}): {type(self).__name__}.{name} acts on the whole batch, not one sub-env; "
+                f"call env.{name}(...) on the vector env (only 'render' and attributes are per sub-env)"
+            )
+        return values
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        """Attribute ``name`` of each sub-env: ``np_random`` its own generator, ``observation_space`` and
+        ``action_space`` the single spaces, any other the vector env's attribute, which all sub-envs share."""
+        if name == "np_random":
+            return tuple(self._rngs)
+        attr = self._SINGLE.get(name, name) if isinstance(name, str) else None
+        if attr is None or not hasattr(self, attr):
+            raise AttributeError(f"get_attr: {type(self).__name__} has no attribute {name!r}")
+        return (getattr(self, attr),) * self.num_envs
+
+    def set_attr(self, name: str, values) -> None:
+        """Set attribute ``name`` of the sub-envs to ``values``: one value for all, or a list or tuple of
+        ``num_envs``, as ``SyncVectorEnv.set_attr``. ``np_random`` takes one generator a sub-env; any other
+        existing attribute is shared by the batch, so its values must all be equal (unequal ones are refused)."""
+        if not isinstance(values, (list, tuple)):
+            values = [values] * self.num_envs
+        if len(values) != self.num_envs:
+            raise ValueError(f"set_attr({name!r}): give one value or {self.num_envs}; got {len(values)} values")
+        if name == "np_random":
+            if not all(isinstance(v, np.random.Generator) for v in values):
+                raise ValueError("set_attr('np_random'): values must be numpy Generators")
+            self._rngs = list(values)
+            return
+        if not isinstance(name, str) or name in self._SINGLE or not hasattr(self, name):
+            raise AttributeError(f"set_attr: {type(self).__name__} has no settable attribute {name!r}")
+        if not all(_same(v, values[0]) for v in values[1:]):
+            raise ValueError(
+                f"set_attr({name!r}): the {self.num_envs} sub-envs of a native batch share {name!r}; "
+                "give one value (or equal values), not one a sub-env"
+            )
+        setattr(self, name, values[0])
+
     def close_extras(self, **kwargs):
         self._renderer = None
+
+
+def _same(a, b) -> bool:
+    """Whether two attribute values are the same: identical, or equal (arrays element by element)."""
+    if a is b:
+        return True
+    try:
+        return bool(np.array_equal(a, b)) if isinstance(a, np.ndarray) or isinstance(b, np.ndarray) else bool(a == b)
+    except (TypeError, ValueError):
+        return False

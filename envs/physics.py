@@ -47,7 +47,10 @@ UNSTABLE = "unstable: the integration left the finite numbers; the last finite s
 def resolve_robot(robot, robot_kwargs=None) -> Robot:
     """A :class:`~mr_gym.symbolic.robots.Robot` from itself, a shipped name (``"planar_2r"``, ``"planar_3r"``,
     ``"ur5"``, ``"panda"``, ``"ur10"``) or a URDF file (a path ending ``.urdf``), built with ``robot_kwargs``
-    (e.g. ``{"gravity": (0, 0, -9.81)}`` for a table-top planar arm; ``{"tip_link": "tool0"}`` for a URDF)."""
+    (e.g. ``{"gravity": (0, 0, -9.81)}`` for a table-top planar arm; ``{"tip_link": "tool0"}`` for a URDF).
+    ``None`` (the any-arm ids' registered value, ``mr/Reach-v0`` and its kin) is refused: the arm must be named."""
+    if robot is None:
+        raise ValueError(f"robot= is required: a Robot, a URDF path or one of {sorted(robots.ROBOTS)}")
     if isinstance(robot, Robot):
         return robot
     if isinstance(robot, str) and robot in robots.ROBOTS:
@@ -213,8 +216,11 @@ class ArmPhysics:
     damping = property(lambda self: self.sim.damping, doc="Viscous joint damping, ``(n,)``.")
 
     def advance(self, action) -> None:
-        """Integrate one control step ``dt`` under ``action`` (in place); see the module docstring."""
-        a = np.asarray(action, dtype=np.float64)
+        """Integrate one control step ``dt`` under ``action`` (in place); see the module docstring. ``action``
+        must be real numbers (a complex or string array, or a bool, is an error, never converted)."""
+        a = np.asarray(action)
+        if a.dtype.kind not in "fiu":
+            raise ValueError(f"action must be real numbers; got an array of {a.dtype} ({str(action)[:80]})")
         if a.shape != self.a.shape:
             if not (self.num == 1 and a.shape == (self.n,)):
                 raise ValueError(

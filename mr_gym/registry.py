@@ -56,11 +56,12 @@ SPECS = {
     "mr/GoalReachPanda-v0": (*_GOAL, {"robot": "panda"}),
     "mr/TorqueTrackPanda-v0": (*_TRACK, {"robot": "panda"}),
 }
-#: the families for any arm: ``gym.make("mr/Reach-v0", robot=<a Robot, a shipped name or a URDF path>)``
+#: the families for any arm: ``gym.make("mr/Reach-v0", robot=<a Robot, a shipped name or a URDF path>)``;
+#: ``robot`` is registered as ``None`` (no arm), so leaving it out is an error that lists the choices
 ANY_ARM = {
-    "mr/Reach-v0": (*_REACH, {"robot": "ur5"}),
-    "mr/GoalReach-v0": (*_GOAL, {"robot": "ur5"}),
-    "mr/TorqueTrack-v0": (*_TRACK, {"robot": "ur5"}),
+    "mr/Reach-v0": (*_REACH, {"robot": None}),
+    "mr/GoalReach-v0": (*_GOAL, {"robot": None}),
+    "mr/TorqueTrack-v0": (*_TRACK, {"robot": None}),
 }
 #: the registered ids with a fixed arm (every test runs on each)
 ENV_IDS = tuple(SPECS)

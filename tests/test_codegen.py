@@ -217,3 +217,44 @@ def test_a_warm_process_loads_the_fused_env_kernels_instead_of_compiling(tmp_pat
     assert "NumbaWarning" not in cold.stderr  # every kernel could be cached
     assert cold.stdout == warm.stdout
     assert len(list(tmp_path.glob("mr_model_planar_2r*_fused_*.py"))) == 1
+
+
+def test_eight_processes_at_once_leave_no_kernel_counted_as_damaged(tmp_path):
+    """Eight cold starts at once: one derivation, the same numbers everywhere, and afterwards a manifest that
+    vouches for every numba file as it is (the last writer's sums), none of numba's temporary files in it."""
+    procs = [_child(tmp_path, wait=False) for _ in range(8)]
+    results = [(*p.communicate(timeout=900), p.returncode) for p in procs]
+    assert all(rc == 0 for _, _, rc in results), [e for _, e, _ in results]
+    assert len({out for out, _, _ in results}) == 1
+    assert sum(len(re.findall(r"deriving planar_3r\S* \(core\)", err)) for _, err, _ in results) == 1
+    for src in tmp_path.glob("mr_model_*.py"):
+        assert compiler.cache.damaged_numba_files(src) == [], src.name
+        manifest = src.with_name(src.stem + ".numba.json")
+        assert manifest.exists() and ".tmp" not in manifest.read_text()
+    warm, err = _child(tmp_path)
+    assert "numba compiled" not in err and "deriving" not in err  # nothing rebuilt afterwards
+
+
+@pytest.mark.skipif(os.getuid() != 0, reason="mounting a tiny tmpfs needs root")
+@pytest.mark.parametrize("size", ["64k", "700k"])
+def test_a_full_disk_compiles_in_memory_with_one_warning(tmp_path, size):
+    """The cache and the temporary folder on a tmpfs too small for the model (64 KiB) or for numba's cache of
+    it (700 KiB): the model still works, its numbers are the warm cache's, and one warning says why."""
+    (tmp_path / "roomy").mkdir()
+    reference, _ = _child(tmp_path / "roomy")
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(disk)], capture_output=True)
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.decode().strip()}")
+    try:
+        env = dict(os.environ, MR_GYM_CACHE=str(disk / "cache"), TMPDIR=str(disk))
+        out = subprocess.run([sys.executable, "-c", CHILD], env=env, cwd=tmp_path, capture_output=True, text=True,
+                             timeout=600)  # fmt: skip
+    finally:
+        subprocess.run(["umount", str(disk)], check=False)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout == reference
+    if size == "64k":
+        assert out.stderr.count("compiling in memory only") == 1, out.stderr
+    assert out.stderr.count("UserWarning") <= 1 and "Traceback" not in out.stderr, out.stderr

@@ -485,3 +485,77 @@ def test_without_matplotlib_only_rgb_array_is_advertised_and_check_env_passes(tm
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "['rgb_array']"
+
+
+# --------------------------------------------------------------------------- finite by construction
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"gravity": [0.0, 0.0, -1e308]}, "gravity has an entry of size 1e\\+308, beyond 1e\\+12"),
+        (
+            {
+                "Mlist": [np.eye(4), np.array([[1, 0, 0, 1e300], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])],
+                "M": np.array([[1, 0, 0, 1e300], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]]),
+            },
+            "M has an entry of size 1e\\+300",
+        ),
+        ({"Glist": [np.zeros((6, 6))]}, r"M\(q\) is singular.*joint 0 \('joint1'\).*link 'link1'"),
+        ({"Glist": [np.diag([0.0, 0.0, 0.0, 1.0, 1.0, 1.0])]}, "singular"),  # a point mass on the joint's axis
+        ({"name": "r" * 5000}, "at most 200"),
+        ({"joint_names": ["a", "b"]}, "joint_names must be 1 strings"),
+        ({"link_names": [""]}, "link_names must be distinct, non-empty"),
+    ],
+)
+def test_a_robot_whose_model_would_not_be_finite_is_refused(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        _one_link(**kwargs)
+
+
+def test_a_massless_link_is_fine_where_a_later_link_gives_its_joint_inertia():
+    S2 = np.array([[0, 0, 1, 0, 0, 0], [0, 0, 1, 0, -1, 0]], float).T
+    T = np.eye(4)
+    T[0, 3] = 1.0
+    args = dict(name="two", M=T @ T, Slist=S2, Mlist=[np.eye(4), T, T])
+    r = robots.Robot(**args, Glist=[np.zeros((6, 6)), np.diag([0.1, 0.1, 0.1, 1, 1, 1.0])])  # link 1 a dummy
+    from mr_gym.symbolic.robots.model import mass_matrices
+
+    eig = np.linalg.eigvalsh(mass_matrices(r.Mlist, r.Glist, r.Slist, np.random.default_rng(2).uniform(-3, 3, (40, 2))))
+    assert eig[:, 0].min() > 1e-3
+    with pytest.raises(ValueError, match=r"joint 1 \('joint2'\) moves almost no mass"):
+        robots.Robot(**args, Glist=[np.diag([0.1, 0.1, 0.1, 1, 1, 1.0]), np.zeros((6, 6))])  # the moving tip a dummy
+    with pytest.raises(ValueError, match=r"nearly so \(eigenvalues 1e-15 .*joint 1 \(.joint2.\)"):
+        robots.Robot(**args, Glist=[np.diag([0.1, 0.1, 0.1, 1, 1, 1.0]), np.diag([1e-15] * 6)])  # a speck at the tip
+
+
+def test_a_constant_that_is_not_finite_is_never_printed_into_code():
+    import symengine as se
+
+    from mr_gym.symbolic.compiler.printer import Printer
+
+    for bad in (se.RealDouble(math.inf), se.RealDouble(-math.inf), se.Integer(10**400)):
+        with pytest.raises(ValueError, match="not a finite float"):
+            Printer({})(bad * se.Symbol("x"))
+    assert Printer({})(se.RealDouble(2.5)) == "2.5"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [({"restarts": 10**9}, "restarts must be at most 10000"), ({"max_iterations": 10**9}, "max_iterations must be at")],
+)
+def test_ikin_counts_are_capped(kwargs, match):
+    r = robots.ur5()
+    with pytest.raises(ValueError, match=match):
+        S.ikin(r.Slist, r.M, r.M, **kwargs)
+
+
+@pytest.mark.parametrize(
+    "action", [np.array([0.1 + 1j, 0.0]), np.array(["0.1", "0.2"]), ["0.1", "0.2"], np.array([True, False])]
+)
+def test_actions_must_be_real_numbers(action):
+    env = gym.make("mr/Reach2R-v0")
+    env.reset(seed=0)
+    q = env.unwrapped.task.physics.q.copy()
+    with pytest.raises(ValueError, match="action must be real numbers"):
+        env.step(action)
+    np.testing.assert_array_equal(env.unwrapped.task.physics.q, q)  # nothing moved
+    env.step(np.array([1, 0]))  # whole numbers are real numbers

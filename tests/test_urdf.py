@@ -11,6 +11,7 @@ import mr_gym.symbolic as S
 from mr_gym.envs import baselines
 from mr_gym.symbolic import compile_model, robots
 from mr_gym.symbolic.robots import DESCRIPTIONS
+from mr_gym.symbolic.robots.urdf import MAX_JOINTS
 
 # An arm that exercises the converter: a continuous joint, a fixed joint with an offset and a rotation
 # into a massless dummy link, a prismatic joint, rotated joint frames (rpy), an axis along no coordinate
@@ -255,3 +256,160 @@ def test_the_cli_takes_a_urdf_robot(tmp_path):
     assert config.env_kwargs == {"robot": str(path), "robot_kwargs": {"tip_link": "tool"}}
     venv = training.make_vec_env(config.env, 1, 0, config.env_kwargs)
     assert venv.observation_space.shape == (3 * 4 + 9,)
+
+
+# --------------------------------------------------------------------------- every URDF the right robot or refused
+_L4 = ('<link name="l4"><inertial><origin xyz="0.01 0 0.04"/><mass value="0.4"/>\n'
+       '    <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.0012" iyz="0" izz="0.0008"/></inertial></link>')  # fmt: skip
+_L2_INERTIA = 'ixx="0.004" ixy="0.0005" ixz="0.0" iyy="0.03" iyz="-0.0007" izz="0.031"'
+
+
+@pytest.mark.parametrize(
+    ("source", "match"),
+    [
+        (
+            _edit(
+                '<link name="tool"/>',
+                '<link name="tool"/><joint name="back" type="fixed"><parent link="tool"/><child link="world"/></joint>',
+            ),
+            "form a kinematic loop through link",
+        ),
+        (
+            _edit('<parent link="l3"/><child link="l4"/>', '<parent link="l4"/><child link="l4"/>'),
+            r"the joints \['j4'\] form a kinematic loop",
+        ),
+        (
+            _edit('<parent link="l3"/><child link="l4"/>', '<parent link="l2"/><child link="l3"/>'),
+            "link 'l3' is the child of two joints, 'j3' and 'j4'",
+        ),
+        (TEST_URDF[: len(TEST_URDF) // 2], "not well-formed XML"),
+        (TEST_URDF[: TEST_URDF.index('<link name="tool"/>')], "not well-formed XML"),  # whole joints, no </robot>
+        (_edit('name="j1"', 'name="&foo;"'), "Entity 'foo' not defined"),
+        ('<!DOCTYPE robot [<!ENTITY x "j1">]>' + TEST_URDF.split("?>", 1)[1], "entities"),
+        (_edit('<link name="dummy"/>', '<link name="dummy"/><link name="dummy"/>'), "two links are named 'dummy'"),
+        (_edit('name="j3"', 'name="j2"'), "two joints are named 'j2'"),
+        (
+            _edit('<parent link="l3"/><child link="l4"/>', '<parent link="nolink"/><child link="l4"/>'),
+            "joint 'j4': its parent link 'nolink' is not a link",
+        ),
+        (
+            _edit('<parent link="l3"/><child link="l4"/>', '<parent link="l3"/><child link="nolink"/>'),
+            "joint 'j4': its child link 'nolink' is not a link",
+        ),
+        (_edit('<mass value="1.2"/>', '<mass value="-1"/>'), "link 'l2': mass -1 is negative"),
+        (_edit('<mass value="1.2"/>', '<mass value="0"/>'), "link 'l2': mass 0 with a non-zero inertia"),
+        (_edit('<origin xyz="0.4 0 0"', '<origin xyz="nan 0 0"'), "joint 'j3': <origin xyz='nan 0 0'> must be 3"),
+        (_edit('rpy="0.3 0 0"/>', 'rpy="0.3 inf 0"/>'), "joint 'j4': <origin rpy="),
+        (_edit('<axis xyz="1 0 0"/>', '<axis xyz="1 0"/>'), "joint 'j4': <axis xyz='1 0'> must be 3 finite"),
+        (_edit('<axis xyz="1 0 0"/>', '<axis xyz="1 0 nan"/>'), "joint 'j4': <axis"),
+        (_edit('ixx="0.004"', 'ixx="inf"'), "link 'l2': <inertia ixx='inf'> must be a finite number"),
+        (_edit('<origin xyz="0.2 0 0.01"/>', '<origin xyz="0.2 0 -inf"/>'), "link 'l2': <origin xyz="),
+        (_edit('lower="-3" upper="3"', 'lower="-3" upper="nan"'), "joint 'j4': <limit upper='nan'>"),
+        (_edit('effort="10" velocity="4"', 'effort="1e400" velocity="4"'), "joint 'j4': <limit effort="),
+        (_edit('<dynamics damping="0.7"/>', '<dynamics damping="-inf"/>'), "joint 'j2': <dynamics damping="),
+        (_edit('<origin xyz="0.4 0 0"', '<origin xyz="1e300 0 0"'), "joint 'j3': .* of size at most 1e\\+12"),
+        (_edit('name="j4"', 'name="' + "j" * 5000 + '"'), "needs a name of 1 to 200 characters"),
+        (_edit('name="test arm"', 'name="' + "r" * 5000 + '"'), "robot's name is longer than 200"),
+        (_edit(_L4, '<link name="l4"/>'), "joint 3 \\('j4'\\) moves almost no mass or inertia; give link 'l4'"),
+        ("<robot name='empty'></robot>", "the URDF has no links"),
+    ],
+)
+def test_a_defective_urdf_is_refused_naming_what_is_wrong(source, match):
+    with pytest.raises(ValueError, match=match):
+        robots.from_urdf(source, tip_link="tool")
+
+
+def test_a_loop_and_a_truncated_file_are_refused_at_once_from_a_file(tmp_path):
+    import time
+
+    looped = tmp_path / "loop.urdf"
+    looped.write_text(_edit('<parent link="base"/><child link="l1"/>', '<parent link="tool"/><child link="l1"/>'))
+    truncated = tmp_path / "truncated.urdf"
+    truncated.write_text(TEST_URDF[: TEST_URDF.index('<link name="l4">')])  # 3 of 4 joints: no shorter chain
+    start = time.perf_counter()
+    for path, match in ((looped, "kinematic loop"), (truncated, "not well-formed")):
+        with pytest.raises(ValueError, match=match):
+            robots.from_urdf(path, base_link="world", tip_link="l3")
+    assert time.perf_counter() - start < 5
+
+
+def test_a_massless_dummy_link_is_allowed_where_later_links_give_its_joint_inertia():
+    # l2 without mass and inertia: joint j2 still moves l3 and l4, so M stays positive definite
+    r = robots.from_urdf(_edit('<mass value="1.2"/>', '<mass value="0"/>').replace(_L2_INERTIA, 'ixx="0" ixy="0" '
+                         'ixz="0" iyy="0" iyz="0" izz="0"'), tip_link="tool")  # fmt: skip
+    assert not np.any(r.Glist[1])
+    from mr_gym.symbolic.robots.model import mass_matrices
+
+    qs = np.random.default_rng(5).uniform(np.maximum(r.q_limits[:, 0], -3), np.minimum(r.q_limits[:, 1], 3), (50, 4))
+    eig = np.linalg.eigvalsh(mass_matrices(r.Mlist, r.Glist, r.Slist, qs))
+    assert eig[:, 0].min() > 1e-6 * eig[:, -1].max()
+    Ms = np.array([S.mass_matrix(q, r.Mlist, r.Glist, r.Slist) for q in qs[:5]])  # the library's M, the same
+    np.testing.assert_allclose(mass_matrices(r.Mlist, r.Glist, r.Slist, qs[:5]), Ms, atol=1e-12)
+
+
+def test_urdf_arms_carry_their_names_a_home_and_log_the_chain(caplog):
+    import dataclasses
+    import logging
+
+    with caplog.at_level(logging.INFO, logger="mr_gym"):
+        r = robots.from_urdf(TEST_URDF, tip_link="tool")
+    assert r.joint_names == ("j1", "j2", "j3", "j4") and r.link_names == ("l1", "l2", "l3", "l4")
+    assert "'world' -> 'tool'" in caplog.text and "j3 (prismatic)" in caplog.text and "finger_joint" in caplog.text
+    np.testing.assert_array_equal(r.home, [0, 0, 0, 0])  # zero is within every range
+    shifted = robots.from_urdf(_edit('lower="-0.1" upper="0.25"', 'lower="0.1" upper="0.3"'), tip_link="tool")
+    np.testing.assert_allclose(shifted.home, [0, 0, 0.2, 0])  # 0 outside [0.1, 0.3]: mid-range
+    assert robots.panda().joint_names[0] == "panda_joint1" and robots.ur5().joint_names[1] == "shoulder_lift_joint"
+    assert robots.planar_2r().link_names == ("link1", "link2")
+    # names label the robot only: the cache key (the compiled model's file name) does not change with them
+    assert dataclasses.replace(r, joint_names=("a", "b", "c", "d")).key() == r.key()
+    assert robots.ur5().key() == "afb0c9750785c131"  # as before the names came
+
+
+def _gripper_arm(joint="jaw_joint", child="moving_jaw"):
+    return f"""<robot name="arm_with_jaw">
+  <link name="base"/>
+  <link name="l1"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>
+    </inertial></link>
+  <link name="hand"><inertial><origin xyz="0 0 0.1"/><mass value="0.5"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <link name="{child}"><inertial><mass value="0.1"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/>
+    </inertial></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="10" velocity="2"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="hand"/><origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="10" velocity="2"/></joint>
+  <joint name="{joint}" type="revolute"><parent link="hand"/><child link="{child}"/><origin xyz="0 0.02 0.2"/>
+    <axis xyz="1 0 0"/><limit lower="0" upper="0.8" effort="1" velocity="1"/></joint>
+</robot>"""
+
+
+def test_a_gripper_at_the_only_leaf_is_not_taken_for_an_arm_joint():
+    with pytest.raises(ValueError, match=r"through joint 'jaw_joint', a gripper's.*tip_link: 'hand'.*'moving_jaw'"):
+        robots.from_urdf(_gripper_arm())
+    with pytest.raises(ValueError, match="through joint 'gripper'"):
+        robots.from_urdf(_gripper_arm(joint="gripper", child="jaw"))  # the SO-100's names
+    assert robots.from_urdf(_gripper_arm(), tip_link="hand").joint_names == ("j1", "j2")
+    assert robots.from_urdf(_gripper_arm(), tip_link="moving_jaw").n == 3  # asked for: an arm joint
+    assert robots.from_urdf(_gripper_arm(joint="wrist", child="flange")).n == 3  # no gripper's name
+
+
+def _long_chain(n):
+    links = "".join(
+        f'<link name="l{i}"><inertial><origin xyz="0 0 0.05"/><mass value="1"/><inertia ixx="0.01" '
+        'ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>'
+        for i in range(1, n + 1)
+    )
+    joints = "".join(
+        f'<joint name="j{i}" type="revolute"><parent link="l{i - 1}"/><child link="l{i}"/>'
+        f'<origin xyz="0 0 0.1"/><axis xyz="{"0 0 1" if i % 2 else "0 1 0"}"/>'
+        '<limit lower="-3" upper="3" effort="10" velocity="2"/></joint>'
+        for i in range(1, n + 1)
+    )
+    return f'<robot name="chain"><link name="l0"/>{links}{joints}</robot>'  # fmt: skip
+
+
+def test_a_long_chain_is_refused_unless_asked_for():
+    assert robots.from_urdf(_long_chain(MAX_JOINTS)).n == MAX_JOINTS
+    with pytest.raises(ValueError, match="has 17 moving joints, more than max_joints = 16"):
+        robots.from_urdf(_long_chain(17))
+    assert robots.from_urdf(_long_chain(30), max_joints=30).n == 30

@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 
 from .errors import RunError
+from .limits import check_buffer_memory
 
 __all__ = ["ALGORITHMS", "Algorithm", "LinearSchedule"]
 
@@ -58,7 +59,12 @@ class Algorithm:
 
     def build(self, venv, hyperparams: dict, seed: int, tensorboard_log=None):
         """The untrained model on ``venv``: ``net_arch``, ``her`` (+ ``n_sampled_goal``, ``goal_selection_strategy``)
-        and ``action_noise_std`` are translated; every other hyperparameter is the SB3 constructor's keyword."""
+        and ``action_noise_std`` are translated; every other hyperparameter is the SB3 constructor's keyword.
+        The buffer's memory is checked first (:func:`~.limits.check_buffer_memory`)."""
+        dict_obs = isinstance(venv.observation_space, gym.spaces.Dict)
+        if hyperparams.get("her") and not dict_obs:
+            raise RunError("her = true needs a goal env (a Dict observation: mr/GoalReach*)")
+        check_buffer_memory(self.off_policy, hyperparams, venv.num_envs, venv.observation_space, venv.action_space)
         hp = dict(hyperparams)
         for key in SCHEDULED:
             if key in hp:
@@ -81,7 +87,7 @@ class Algorithm:
 
             n = venv.action_space.shape[0]
             kwargs["action_noise"] = NormalActionNoise(np.zeros(n), std * np.ones(n))
-        policy = "MultiInputPolicy" if isinstance(venv.observation_space, gym.spaces.Dict) else "MlpPolicy"
+        policy = "MultiInputPolicy" if dict_obs else "MlpPolicy"
         try:
             return self.sb3_class()(policy, venv, seed=seed, tensorboard_log=tensorboard_log, verbose=0, **kwargs, **hp)
         except TypeError as e:  # an unknown hyperparameter

@@ -4,7 +4,10 @@ that reproduces a run (:func:`train_command`)."""
 from __future__ import annotations
 
 import json
+import math
 import time
+import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
 import gymnasium as gym
@@ -17,7 +20,16 @@ from .errors import RunError, RunInterrupted
 from .evaluation import compare, policy_gif
 from .hyperparams import load_hyperparams
 from .plots import plot_curves
-from .rundir import check_writable, checkpoint_path, load_model, prepare_folder, read_json, read_state, write_state
+from .rundir import (
+    check_writable,
+    checkpoint_path,
+    load_model,
+    prepare_folder,
+    read_config,
+    read_json,
+    read_state,
+    write_state,
+)
 from .vecenv import run_vec_env
 
 __all__ = ["resume", "train", "train_command"]
@@ -94,8 +106,27 @@ def _finish(model, config: RunConfig, out: Path, options: TrainOptions, curve, w
     return out
 
 
-def train(config: RunConfig, out, options: TrainOptions | None = None) -> Path:
-    """Train ``config`` into the run folder ``out``; everything is checked before anything is written.
+@contextmanager
+def _warnings_held():
+    """Warnings raised while a run is checked and built are shown only once it is built, so that a run refused
+    is the one line of its :class:`RunError`."""
+    with warnings.catch_warnings(record=True) as caught:
+        yield
+    for w in caught:
+        warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+
+
+def _write_config(out: Path, config: RunConfig):
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "config.json").write_text(json.dumps(config.to_dict(), indent=2))
+    except OSError as e:
+        raise RunError(f"--out {out} cannot be written ({e.strerror or e}); choose another") from None
+
+
+def train(config: RunConfig, out, options: TrainOptions | None = None, *, check: bool = False) -> Path:
+    """Train ``config`` into the run folder ``out``; everything is checked, and the env and model built, before
+    anything is written. ``check``: stop there (``mr-gym train --check``), having written nothing.
 
     Ctrl-C saves the model (and an off-policy algorithm's replay buffer) and raises :class:`RunInterrupted`;
     :func:`resume` continues the run to its total steps.
@@ -104,27 +135,45 @@ def train(config: RunConfig, out, options: TrainOptions | None = None) -> Path:
 
     options = options or TrainOptions()
     out = Path(out)
-    prepare_folder(out, config.to_dict(), options.force)
-    torch.set_num_threads(options.threads)  # small networks: one thread is fastest on few cores
-    venv = run_vec_env(config)
-    model = ALGORITHMS[config.algo].build(venv, config.hyperparams, config.seed, str(out / "tb"))
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(json.dumps(config.to_dict(), indent=2))
+    with _warnings_held():
+        prepare_folder(out, config.to_dict(), options.force)
+        torch.set_num_threads(options.threads)  # small networks: one thread is fastest on few cores
+        venv = run_vec_env(config)
+        model = ALGORITHMS[config.algo].build(venv, config.hyperparams, config.seed, str(out / "tb"))
+    if check:
+        venv.close()
+        return out
+    _write_config(out, config)
     curve = curve_callback(config, out, max(config.timesteps // options.curve_points, 1), options.curve_episodes)
     wall = _learn(model, config, out, options, curve, 0.0)
     return _finish(model, config, out, options, curve, wall)
 
 
-def resume(run, options: TrainOptions | None = None) -> Path:
+def _curve_points(path: Path, upto: int) -> list[dict]:
+    """A run's ``curve.json`` points up to ``upto`` steps; each must hold its steps and seconds."""
+    points = read_json(path, "learning curve", shape=list)
+    for p in points:
+        if not (isinstance(p, dict) and all(_real(p.get(k)) for k in ("timesteps", "seconds"))):
+            raise RunError(f"{path} is not a learning curve: a point {p!r} lacks numeric timesteps and seconds")
+    return [p for p in points if p["timesteps"] <= upto]
+
+
+def _real(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def resume(run, options: TrainOptions | None = None, *, check: bool = False) -> Path:
     """Continue an interrupted or crashed run to its total steps: from the model an interrupt saved, else from
-    its last checkpoint, with the replay buffer for off-policy algorithms."""
+    its last checkpoint, with the replay buffer for off-policy algorithms. ``check``: stop once the model is
+    loaded, having written nothing."""
     import torch
 
     options = options or TrainOptions()
     out = Path(run)
-    if not (out / "config.json").exists():
+    check_writable(out, "--resume")
+    if not (out / "config.json").is_file():
         raise RunError(f"{out} holds no mr-gym run to resume (no config.json)")
-    config = RunConfig.from_dict(read_json(out / "config.json", "run config"))
+    config = read_config(out / "config.json")
     state = read_state(out)
     if state.get("status") == "complete":
         raise RunError(f"{out} is complete ({state.get('timesteps')} steps); nothing to resume")
@@ -138,18 +187,23 @@ def resume(run, options: TrainOptions | None = None) -> Path:
             buffer_path = None
     else:
         raise RunError(f"{out} has no checkpoint to resume from yet; train it again with --force")
-    check_writable(out)
-    torch.set_num_threads(options.threads)
-    venv = run_vec_env(config)
-    model = load_model(algo, model_path, venv)
-    if algo.off_policy and buffer_path is not None and buffer_path.exists():
-        model.load_replay_buffer(buffer_path)
+    if not model_path.is_file():
+        raise RunError(f"{out}'s state.json names {model_path}, which is missing; train it again with --force")
+    with _warnings_held():
+        torch.set_num_threads(options.threads)
+        venv = run_vec_env(config)
+        model = load_model(algo, model_path, config, venv)
+        if algo.off_policy and buffer_path is not None and buffer_path.exists():
+            model.load_replay_buffer(buffer_path)
+        every = max(config.timesteps // options.curve_points, 1)
+        points = _curve_points(out / "curve.json", model.num_timesteps) if (out / "curve.json").exists() else []
+    if check:
+        venv.close()
+        return out
     print(f"resuming {out} at {model.num_timesteps:,} of {config.timesteps:,} steps")
-    every = max(config.timesteps // options.curve_points, 1)
     curve = curve_callback(config, out, every, options.curve_episodes)
-    if (out / "curve.json").exists():
-        curve.points = [p for p in read_json(out / "curve.json", "curve") if p["timesteps"] <= model.num_timesteps]
-        curve.next = (curve.points[-1]["timesteps"] + every) if curve.points else 0
-    curve.seconds_before = float(state.get("train_seconds", curve.points[-1]["seconds"] if curve.points else 0.0))
+    curve.points = points
+    curve.next = (points[-1]["timesteps"] + every) if points else 0
+    curve.seconds_before = float(state.get("train_seconds", points[-1]["seconds"] if points else 0.0))
     wall = _learn(model, config, out, options, curve, float(state.get("wall_seconds", 0.0)))
     return _finish(model, config, out, options, curve, wall)

@@ -3,44 +3,62 @@ env arguments and ``key=value`` items of the command line, checked."""
 
 from __future__ import annotations
 
+import datetime
 import inspect
 import json
 import math
 import types
 import typing
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
+from dataclasses import fields as dataclass_fields
 
 import gymnasium as gym
 
 from .. import ALL_IDS
 from .algorithms import ALGORITHMS
-from .errors import RunError, count
+from .errors import RunError
 from .hyperparams import load_hyperparams, toml_loads, tuned_run
+from .limits import check_hyperparams, check_run_count, check_together
 
 __all__ = ["RunConfig", "TrainOptions", "check_env_kwargs", "env_arguments", "parse_pairs"]
 
 
 def parse_pairs(items, flag: str) -> dict:
-    """``key=value`` command-line items with TOML values (``3e-4``, ``true``, ``[64,64]``, ``"future"``; a bare
-    word is a string)."""
+    """``key=value`` command-line items with TOML values (``3e-4``, ``true``, ``[64,64]``, ``{tip_link="tool"}``,
+    ``"future"``; a bare word is a string). TOML dates and times are refused: no argument takes one."""
     out = {}
     for item in items:
-        if "=" not in item:
+        key, eq, text = item.partition("=")
+        if not eq or not key.strip():
             raise RunError(f"{flag} takes key=value, got {item!r}")
-        k, v = item.split("=", 1)
         try:
-            out[k.strip()] = toml_loads(f"x = {v}")["x"]
-        except ValueError:  # a bare word is a string: --hp goal_selection_strategy=future
-            out[k.strip()] = v
+            value = toml_loads(f"x = {text}")["x"]
+        except (ValueError, RecursionError):  # a bare word is a string: --hp goal_selection_strategy=future
+            value = text
+        if _has_date(value):
+            raise RunError(f"{flag} {key.strip()} takes no TOML date or time; got {text!r}")
+        out[key.strip()] = value
     return out
+
+
+def _has_date(value) -> bool:
+    """Whether a TOML value is or holds a date, time or date-time."""
+    if isinstance(value, dict):
+        return any(_has_date(v) for v in value.values())
+    if isinstance(value, list):
+        return any(_has_date(v) for v in value)
+    return isinstance(value, (datetime.date, datetime.time))
+
+
+def _env_class(env_id: str):
+    """The class an env id's entry point names."""
+    module, _, name = gym.spec(env_id).entry_point.partition(":")
+    return getattr(__import__(module, fromlist=[name]), name)
 
 
 def env_arguments(env_id: str) -> dict:
     """The keyword arguments an env id's class takes, each with its declared type (``None``: any value)."""
-    entry = gym.spec(env_id).entry_point
-    module, _, name = entry.partition(":")
-    env_cls = getattr(__import__(module, fromlist=[name]), name)
+    env_cls = _env_class(env_id)
     out = {"render_mode": str | None}
     task = env_cls.task_class
     for klass in [task.physics_class, *reversed(task.__mro__)]:  # the task passes its physics' arguments on
@@ -64,30 +82,45 @@ def _accepts(hint) -> set:
 
 def check_env_kwargs(env_id: str, kwargs: dict) -> dict:
     """Env arguments checked against the env's signature and declared types (a bool is ``true``/``false`` in any
-    case); returns them with such bools converted. An unknown name or a value of the wrong type is a
-    :class:`RunError` that lists what is valid."""
+    case; ``render_mode`` one of the env's modes); returns them with such bools converted. An unknown name or a
+    value of the wrong type is a :class:`RunError` that lists what is valid; an argument with no declared type
+    is the env's to check (:func:`~.vecenv.run_vec_env`)."""
+    if not isinstance(kwargs, dict):
+        raise RunError(f"env arguments must be a table of name = value; got {kwargs!r}")
     args = env_arguments(env_id)
     out = {}
     for key, value in kwargs.items():
         if key not in args:
             raise RunError(f"{env_id} takes no argument {key!r}; its arguments are {', '.join(sorted(args))}")
-        allowed = _accepts(args[key])
-        if bool in allowed and isinstance(value, str) and value.lower() in ("true", "false"):
-            value = value.lower() == "true"
-        if value is None and type(None) in allowed:
-            pass
-        elif bool in allowed and not isinstance(value, bool):
-            raise RunError(f"--env-kwarg {key} takes true or false; got {value!r}")
-        elif float in allowed and not (isinstance(value, (int, float)) and not isinstance(value, bool)):
-            raise RunError(f"--env-kwarg {key} takes a number; got {value!r}")
-        elif float in allowed and not math.isfinite(value):
-            raise RunError(f"--env-kwarg {key} must be finite; got {value!r}")
-        elif int in allowed and float not in allowed and not (isinstance(value, int) and not isinstance(value, bool)):
-            raise RunError(f"--env-kwarg {key} takes a whole number; got {value!r}")
-        elif str in allowed and not isinstance(value, str):
-            raise RunError(f"--env-kwarg {key} takes a string; got {value!r}")
-        out[key] = value
+        out[key] = _env_value(env_id, key, value, _accepts(args[key]))
     return out
+
+
+def _env_value(env_id: str, key: str, value, allowed: set):
+    """One env argument checked against the plain types its hint allows (empty: any value)."""
+    if bool in allowed and isinstance(value, str) and value.lower() in ("true", "false"):
+        value = value.lower() == "true"
+    number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if not allowed or (value is None and type(None) in allowed):
+        return value
+    if bool in allowed and not isinstance(value, bool):
+        raise RunError(f"--env-kwarg {key} takes true or false; got {value!r}")
+    if float in allowed and not number:
+        raise RunError(f"--env-kwarg {key} takes a number; got {value!r}")
+    if float in allowed and not math.isfinite(value):
+        raise RunError(f"--env-kwarg {key} must be finite; got {value!r}")
+    if int in allowed and float not in allowed and not (number and isinstance(value, int)):
+        raise RunError(f"--env-kwarg {key} takes a whole number; got {value!r}")
+    if str in allowed and not isinstance(value, str):
+        raise RunError(f"--env-kwarg {key} takes a string; got {value!r}")
+    if not isinstance(value, tuple(t for t in allowed | ({int} if float in allowed else set()) if isinstance(t, type))):
+        names = " or ".join(sorted(t.__name__ for t in allowed if t is not type(None)))
+        raise RunError(f"--env-kwarg {key} takes a {names}; got {value!r}")
+    if key == "render_mode":
+        modes = _env_class(env_id).metadata.get("render_modes", [])
+        if value not in modes:
+            raise RunError(f"--env-kwarg render_mode takes one of {', '.join(modes)}; got {value!r}")
+    return value
 
 
 @dataclass(frozen=True)
@@ -110,10 +143,11 @@ class RunConfig:
             raise RunError(f"unknown env {self.env!r}; choose one of {', '.join(ALL_IDS)}")
         if self.algo not in ALGORITHMS:
             raise RunError(f"unknown algorithm {self.algo!r}; choose one of {', '.join(ALGORITHMS)}")
-        count("--timesteps", self.timesteps)
-        count("--n-envs", self.n_envs)
-        count("--seed", self.seed, least=0)
-        object.__setattr__(self, "env_kwargs", check_env_kwargs(self.env, dict(self.env_kwargs)))
+        for name in ("timesteps", "n_envs", "seed"):
+            check_run_count("--" + name.replace("_", "-"), getattr(self, name))
+        object.__setattr__(self, "env_kwargs", check_env_kwargs(self.env, self.env_kwargs))
+        object.__setattr__(self, "hyperparams", check_hyperparams(self.algo, self.hyperparams))
+        check_together(self.algo, self.hyperparams, self.n_envs, gym.spec(self.env).max_episode_steps)
 
     @classmethod
     def tuned(cls, env: str, algo: str, *, overrides: dict | None = None, **fields) -> RunConfig:
@@ -130,13 +164,18 @@ class RunConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> RunConfig:
-        return cls(
-            **{k: d[k] for k in ("env", "algo", "timesteps", "seed", "n_envs", "env_kwargs", "hyperparams") if k in d}
-        )
-
-    @classmethod
-    def load(cls, path: Path) -> RunConfig:
-        return cls.from_dict(json.loads(Path(path).read_text()))
+        """The config a ``config.json`` holds: a JSON object with exactly the seven fields, each checked as the
+        command line's values are; anything else is a :class:`RunError` naming what is wrong."""
+        names = [f.name for f in dataclass_fields(cls)]
+        if not isinstance(d, dict):
+            raise RunError(f"a run config is a JSON object of {', '.join(names)}; got a {type(d).__name__}")
+        missing = [k for k in names if k not in d]
+        if missing:
+            raise RunError(f"a run config holds {', '.join(names)}; it lacks {', '.join(missing)}")
+        unknown = sorted(str(k) for k in d if k not in names)
+        if unknown:
+            raise RunError(f"a run config holds only {', '.join(names)}; it has {', '.join(unknown)} too")
+        return cls(**d)
 
 
 @dataclass(frozen=True)
@@ -153,4 +192,4 @@ class TrainOptions:
 
     def __post_init__(self):
         for name in ("eval_episodes", "curve_points", "curve_episodes", "threads"):
-            count("--" + name.replace("_", "-"), getattr(self, name))
+            check_run_count("--" + name.replace("_", "-"), getattr(self, name))

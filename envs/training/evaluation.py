@@ -5,8 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..baselines import RandomPolicy, baseline_for, evaluate
-from .errors import RunError, count
-from .rundir import load_run
+from .errors import RunError
+from .limits import check_run_count
+from .rundir import check_file, load_run
 
 __all__ = ["compare", "deterministic_policy", "evaluate_run", "policy_gif", "render_run"]
 
@@ -19,7 +20,7 @@ def deterministic_policy(model):
 
 def compare(env_id, model, episodes, seed=0, env_kwargs=None) -> list[dict]:
     """The trained policy, the model-based baseline and a random policy on the same seeded episodes."""
-    count("--episodes", episodes)
+    check_run_count("--episodes", episodes)
     rows = []
     policies = (("trained", deterministic_policy(model)), ("model-based", baseline_for), ("random", RandomPolicy))
     for name, factory in policies:
@@ -32,7 +33,7 @@ def compare(env_id, model, episodes, seed=0, env_kwargs=None) -> list[dict]:
 def evaluate_run(run, episodes: int = 100, seed: int = 0, checkpoint: int | None = None) -> list[dict]:
     """A trained run folder's policy (or its checkpoint after ``checkpoint`` steps) beside the model-based
     baseline and a random policy (``episodes`` checked by :func:`compare`, before the model is loaded)."""
-    count("--episodes", episodes)
+    check_run_count("--episodes", episodes)
     config, model = load_run(run, checkpoint)
     return compare(config.env, model, episodes, seed, config.env_kwargs)
 
@@ -46,9 +47,11 @@ def policy_gif(env_id, model, path, env_kwargs=None):
 
 
 def render_run(run, gif=None) -> Path:
-    """A GIF of one seeded episode of a trained run's policy (default ``RUN/policy.gif``; folders are created)."""
-    config, model = load_run(run)
+    """A GIF of one seeded episode of a trained run's policy (default ``RUN/policy.gif``; folders are created;
+    the path is checked before the model is loaded)."""
     path = Path(gif or Path(run) / "policy.gif")
+    check_file(path, "--gif")
+    config, model = load_run(run)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         policy_gif(config.env, model, path, config.env_kwargs)

@@ -26,9 +26,10 @@ def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs=None):
     return VecMonitor(venv)
 
 
-def run_vec_env(config: RunConfig):
-    """:func:`make_vec_env` of a run's config; an env argument the env itself refuses is a :class:`RunError`."""
+def run_vec_env(config: RunConfig, n_envs: int | None = None):
+    """:func:`make_vec_env` of a run's config (``n_envs`` arms, default the config's); an env argument the env
+    itself refuses (``ValueError``, ``TypeError``, ``LookupError``) is a :class:`RunError`."""
     try:
-        return make_vec_env(config.env, config.n_envs, config.seed, config.env_kwargs)
-    except (ValueError, TypeError) as e:
+        return make_vec_env(config.env, n_envs or config.n_envs, config.seed, config.env_kwargs)
+    except (ValueError, TypeError, LookupError) as e:
         raise RunError(f"{config.env} with {config.env_kwargs}: {e}") from None

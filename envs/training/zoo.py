@@ -21,6 +21,7 @@ import gymnasium as gym
 from .algorithms import ALGORITHMS
 from .errors import RunError
 from .hyperparams import load_hyperparams, tuned_run
+from .rundir import check_file
 
 __all__ = ["write_zoo_config", "zoo_config", "zoo_entry"]
 
@@ -64,16 +65,17 @@ def zoo_config(algo: str) -> dict:
 
 
 def write_zoo_config(algo: str, path) -> Path:
-    """Write :func:`zoo_config` as YAML to ``path`` (folders are created)."""
+    """Write :func:`zoo_config` as YAML to ``path`` (folders are created); the algorithm and the path are
+    checked, and the file's text made, before anything is written."""
     import yaml
 
     path = Path(path)
+    header = f"# rl-zoo3 hyperparameters for {algo}, written by `mr-gym zoo-config` from mr-gym's hyperparams.toml\n"
+    text = header + yaml.safe_dump(zoo_config(algo), sort_keys=False)
+    check_file(path, "--out")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        header = (
-            f"# rl-zoo3 hyperparameters for {algo}, written by `mr-gym zoo-config` from mr-gym's hyperparams.toml\n"
-        )
-        path.write_text(header + yaml.safe_dump(zoo_config(algo), sort_keys=False))
+        path.write_text(text)
     except OSError as e:
         raise RunError(f"cannot write {path} ({e.strerror or e})") from None
     return path

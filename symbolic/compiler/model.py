@@ -28,11 +28,15 @@ import numpy as np
 from ..dynamics import Derivation
 from ..robots import Robot
 from .cache import (
+    DISK_FULL,
+    cache_problem,
     checked_source,
     clear_numba_cache,
     damaged_numba_files,
     import_generated,
+    in_memory,
     locked,
+    make_dirs,
     module_name,
     module_path,
     private_cache_dir,
@@ -84,6 +88,7 @@ def _build(path: Path, generate, progress, what: str):
             write_atomic(path, generate())
             clear_numba_cache(path)
             _say(progress, f"written in {time.perf_counter() - t0:.1f} s; kernels compile with numba on first use")
+        make_dirs(path.parent / "__pycache__")  # numba's folder, made ours before numba makes it as the umask says
         for f in damaged_numba_files(path):
             f.unlink()
     return import_generated(path), path
@@ -97,13 +102,23 @@ def _usable(path: Path) -> bool:
 
 
 def _load_or_build(path: Path, generate, progress, what: str):
-    """The generated module at ``path`` (written from ``generate()`` if missing or damaged) and where it is (a
-    private cache if ``path``'s folder cannot be used)."""
-    if _usable(path):
+    """The generated module at ``path`` (written from ``generate()`` if missing or damaged) and where it is: in
+    a private cache (:func:`~mr_gym.symbolic.compiler.cache.private_cache_dir`) if ``path``'s folder may not be
+    trusted (:func:`~mr_gym.symbolic.compiler.cache.cache_problem`) or written."""
+    if _MEMORY_ONLY in _WARNED and not _usable(path):  # the disk was full before: in memory, no second warning
+        return import_generated(path, in_memory(generate())), path
+    problem = cache_problem(path.parent)
+    if problem is None and _usable(path):
         return import_generated(path), path  # warm: no lock, nothing written (a read-only cache works)
-    problem = writable_dir(path.parent)
-    if problem is not None:  # a file, a read-only folder without this robot, another user's folder
+    if problem is None:
+        problem = writable_dir(path.parent)
+    if problem is not None:  # another user's or a shared folder, a file, read-only without this robot, a full disk
         fallback = private_cache_dir()
+        there = fallback / path.name
+        again = None if _usable(there) else writable_dir(fallback)
+        if again is not None:  # one warning says both
+            _warn_memory_only(f"{path.parent}: {problem}; {fallback}: {again}")
+            return import_generated(there, in_memory(generate())), there
         if path.parent not in _WARNED:
             _WARNED.add(path.parent)
             warnings.warn(
@@ -111,13 +126,29 @@ def _load_or_build(path: Path, generate, progress, what: str):
                 "(set MR_GYM_CACHE to choose another)",
                 stacklevel=3,
             )
-        path = fallback / path.name
+        path = there
         if _usable(path):
             return import_generated(path), path
-        problem = writable_dir(path.parent)
-        if problem is not None:
-            raise RuntimeError(f"mr-gym: no usable model cache: {fallback} ({problem}); set MR_GYM_CACHE") from None
-    return _build(path, generate, progress, what)
+    try:
+        return _build(path, generate, progress, what)
+    except OSError as e:  # the disk filled up while the module was written
+        if e.errno not in DISK_FULL:
+            raise
+        _warn_memory_only(f"{path.parent}: {e.strerror}")
+        return import_generated(path, in_memory(generate())), path
+
+
+_MEMORY_ONLY = "memory only"
+
+
+def _warn_memory_only(why: str):
+    if _MEMORY_ONLY not in _WARNED:
+        _WARNED.add(_MEMORY_ONLY)
+        warnings.warn(
+            f"mr-gym: no model cache can be written ({why}); compiling in memory only, so each new process "
+            "compiles again (free some disk space, or set MR_GYM_CACHE)",
+            stacklevel=4,
+        )
 
 
 def compile_model(robot, *, cache: str | os.PathLike | None = None, progress: bool = True) -> CompiledModel:
@@ -173,7 +204,15 @@ class KernelSet:
         except KeyError:
             if name not in self._module.SIGNATURES:
                 raise KeyError(f"no kernel {name!r}; the kernels are {sorted(self._module.SIGNATURES)}") from None
-            fn = self._ready[name] = _compile_kernel(self._module, name, self._path, self._progress)
+            try:
+                fn = _compile_kernel(self._module, name, self._path, self._progress)
+            except OSError as e:  # numba could not save its cache (a full disk): this module in memory from now on
+                if e.errno not in DISK_FULL:
+                    raise
+                _warn_memory_only(f"numba could not save {name}: {e.strerror}")
+                self._module = import_generated(self._path, in_memory(checked_source(self._path)))
+                fn = _compile_kernel(self._module, name, self._path, self._progress)
+            self._ready[name] = fn
             return fn
 
     def __getattr__(self, name: str):

@@ -10,6 +10,8 @@ declared with the template's ``@kernel(signature)`` decorator
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import symengine as se
 
@@ -29,9 +31,9 @@ class Printer:
         if e in self.names:
             return self.names[e]
         if kind in ("Integer", "Zero", "One", "NegativeOne"):
-            return f"{int(e)}.0"
+            return _finite(float(int(e)) if abs(int(e)) < 2**1023 else math.inf, e)
         if kind in ("Rational", "Half", "RealDouble"):
-            return repr(float(e))
+            return _finite(float(e), e)
         if kind == "Pi":
             return repr(float(np.pi))
         if kind == "Add":
@@ -53,6 +55,14 @@ class Printer:
         if kind in _FUNCS:
             return f"{_FUNCS[kind]}({self(e.args[0])})"
         raise NotImplementedError(f"cannot print {kind}: {e}")
+
+
+def _finite(x: float, e) -> str:
+    """``repr(x)``, refused where ``x`` is not finite: generated code would read ``inf`` or ``nan`` as names."""
+    if not math.isfinite(x):
+        raise ValueError(f"the model's equations hold a constant {e} that is not a finite float: the robot's data "
+                         "are too large (mr_gym.symbolic.Robot refuses entries beyond 1e12)")  # fmt: skip
+    return repr(x)
 
 
 def straight_line(outputs, names, indent="    ") -> list[str]:

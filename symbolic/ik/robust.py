@@ -22,7 +22,12 @@ from .poses import checked_transforms, memo
 from .reference import ikin_numpy, legal_angles
 from .seeds import NO_WORDS, UNSEEDED, advance, generators, stream, streams
 
-__all__ = ["IKResult", "ikin"]
+__all__ = ["MAX_ITERATIONS", "MAX_RESTARTS", "IKResult", "ikin"]
+
+#: the most iterations an attempt and the most restarts a pose may take (a count past these is a mistake, not a
+#: harder pose: the defaults, 60 and 30, solve 99.9 % of reachable poses)
+MAX_ITERATIONS = 10_000
+MAX_RESTARTS = 10_000
 
 
 @functools.cache
@@ -83,11 +88,13 @@ def ikin(
     ``compiled=True`` (the default) runs every iteration inside one numba kernel
     (:mod:`~mr_gym.symbolic.ik.lm_kernel`); ``compiled=False`` runs the same algorithm as a NumPy loop
     (:mod:`~mr_gym.symbolic.ik.reference`, which the kernel is tested against iteration for iteration).
+    ``max_iterations`` is at most :data:`MAX_ITERATIONS`, ``restarts`` at most :data:`MAX_RESTARTS`.
     """
     S, M, lo, hi, wrap = _chain_checked(Slist, M, joint_limits)
     n = S.shape[1]
     eomg, ev = check_number("eomg", eomg, positive=True), check_number("ev", ev, positive=True)
-    max_iterations, restarts = check_count("max_iterations", max_iterations), check_count("restarts", restarts, 0)
+    max_iterations = check_count("max_iterations", max_iterations, most=MAX_ITERATIONS)
+    restarts = check_count("restarts", restarts, 0, most=MAX_RESTARTS)
     damping = check_number("damping", damping, positive=True)
     Ta = np.asarray(T, dtype=float) if not (isinstance(T, np.ndarray) and T.dtype == np.float64) else T
     if compiled and Ta.shape == (4, 4) and (theta0 is None or np.shape(theta0) == (n,)):

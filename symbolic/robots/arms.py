@@ -105,7 +105,8 @@ def ur5() -> Robot:
     Limits: joints +-2 pi (the arm's +-360 deg), speeds pi rad/s, torques 150 N m
     (shoulder and elbow joints) and 28 N m (wrist), the manufacturer's ratings.
     Joint damping 1 N m s/rad (shoulder and elbow) and 0.1 (wrist), as geared joints have.
-    ``home``: elbow up, the wrist pointing down.
+    ``home``: elbow up, the wrist pointing down. Joint and link names: Universal Robots' (``shoulder_pan_joint``,
+    ``shoulder_link``, ...).
     """
     Mlist = [
         [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0.089159], [0, 0, 0, 1]],
@@ -146,6 +147,8 @@ def ur5() -> Robot:
         tau_limits=[150.0, 150.0, 150.0, 28.0, 28.0, 28.0],
         damping=[1.0, 1.0, 1.0, 0.1, 0.1, 0.1],
         home=[0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0],
+        joint_names=[f"{j}_joint" for j in ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")],
+        link_names=["shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link"],
     )
 
 

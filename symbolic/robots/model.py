@@ -16,12 +16,19 @@ from functools import reduce
 
 import numpy as np
 
+from ..checks import LARGEST
 from ..rigid_motions import distance_to_so3
 
-__all__ = ["Robot", "axis_point", "revolute_joints", "spatial_inertia", "wrapping_joints"]
+__all__ = ["MAX_NAME", "MIN_INERTIA_RATIO", "Robot", "axis_point", "mass_matrices", "revolute_joints",
+           "spatial_inertia", "wrapping_joints"]  # fmt: skip
 
 
 _NAME = re.compile(r"[A-Za-z0-9_.\-]+")
+#: the longest robot, joint or link name (a robot's name is part of its cache file's name)
+MAX_NAME = 200
+#: ``M(q)`` must have ``lambda_min > MIN_INERTIA_RATIO * lambda_max`` at every configuration tried: below that
+#: forward dynamics ``M^-1 (tau - h)`` loses every digit (a moving body without mass or inertia)
+MIN_INERTIA_RATIO = 1e-12
 
 
 def spatial_inertia(I_b, mass):
@@ -58,14 +65,62 @@ def axis_point(S) -> np.ndarray:
     return np.cross(S[:3], S[3:])
 
 
+def mass_matrices(Mlist, Glist, Slist, qs) -> np.ndarray:
+    """``M(q)`` at each row of ``qs`` (K, n), as ``sum_i J_i^T G_i J_i`` (ch 8, eq 8.37), ``J_i`` the body
+    Jacobian of link ``i``'s frame: the space Jacobian's columns up to ``i`` (eq 5.11) moved into the frame
+    ``T_si = e^{[S_1] q_1} ... e^{[S_i] q_i} M_i`` by ``[Ad_{T_si^-1}]``; NumPy, every configuration at once."""
+    Mlist, Glist, Slist = (np.asarray(a, dtype=float) for a in (Mlist, Glist, Slist))
+    qs = np.atleast_2d(np.asarray(qs, dtype=float))
+    K, n = qs.shape
+    R, p = np.broadcast_to(np.eye(3), (K, 3, 3)), np.zeros((K, 3))  # e^{[S_1] q_1} ... e^{[S_j] q_j}
+    Js = np.zeros((K, 6, n))
+    home = np.eye(4)
+    out = np.zeros((K, n, n))
+    for j in range(n):
+        w, v = Slist[:3, j], Slist[3:, j]
+        Rw = R @ w
+        Js[:, :3, j], Js[:, 3:, j] = Rw, np.cross(p, Rw) + R @ v  # [Ad_T] S_j (Definition 3.20)
+        t = qs[:, j, None, None]
+        W = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+        Re = np.eye(3) + np.sin(t) * W + (1 - np.cos(t)) * (W @ W)  # Proposition 3.25
+        pe = (t * np.eye(3) + (1 - np.cos(t)) * W + (t - np.sin(t)) * (W @ W)) @ v
+        R, p = R @ Re, p + (R @ pe[..., None])[..., 0]
+        home = home @ Mlist[j]
+        Ri, pi = R @ home[:3, :3], p + (R @ home[:3, 3])  # link j's frame T_sj
+        wb = np.swapaxes(Ri, 1, 2) @ Js[:, :3, : j + 1]  # [Ad_{T^-1}]: (R^T w, R^T (v - p x w))
+        vb = np.swapaxes(Ri, 1, 2) @ (Js[:, 3:, : j + 1] - np.cross(pi[:, :, None], Js[:, :3, : j + 1], axis=1))
+        Jb = np.concatenate([wb, vb], axis=1)
+        out[:, : j + 1, : j + 1] += np.swapaxes(Jb, 1, 2) @ Glist[j] @ Jb
+    return out
+
+
 def _frozen(a, shape, name):
     a = np.array(a, dtype=float)
     if a.shape != shape:
         raise ValueError(f"{name} must have shape {shape}; got {a.shape}")
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{name} contains NaN or infinite entries")
+    if a.size and np.abs(a).max() > LARGEST:
+        raise ValueError(
+            f"{name} has an entry of size {np.abs(a).max():.3g}, beyond {LARGEST:g}: the model's equations "
+            "would leave the finite numbers"
+        )
     a.setflags(write=False)
     return a
+
+
+def _names(names, n, kind):
+    """``names`` (n strings, distinct, each at most :data:`MAX_NAME` long) as a tuple; ``None``: kind1 ... kindn."""
+    if names is None:
+        return tuple(f"{kind}{i + 1}" for i in range(n))
+    if isinstance(names, str) or not all(isinstance(x, str) for x in names) or len(names) != n:
+        raise ValueError(f"{kind}_names must be {n} strings (one a joint); got {names!r:.200}")
+    names = tuple(names)
+    if len(set(names)) != n or any(not x or len(x) > MAX_NAME for x in names):
+        raise ValueError(
+            f"{kind}_names must be distinct, non-empty and at most {MAX_NAME} characters; got {names!r:.200}"
+        )
+    return names
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,7 +135,13 @@ class Robot:
     joints' viscous friction ``b`` (N m s/rad, or N s/m), the torque ``-b qd`` a
     simulator applies (not part of the rigid-body equations, so not of :meth:`key`).
     ``home`` ``(n,)`` or ``None``: a nominal working configuration that tasks sample
-    starts and targets around (``None``: anywhere within ``q_limits``).
+    starts and targets around (``None``: anywhere within ``q_limits``). ``joint_names`` and
+    ``link_names``: ``n`` names each, link ``i`` the body joint ``i`` moves (``None``: ``joint1``, ...,
+    ``link1``, ...); they label the robot only (not part of :meth:`key`).
+
+    Construction refuses what would give a wrong or non-finite model: entries beyond 1e12
+    (:data:`~mr_gym.symbolic.checks.LARGEST`), and a mass matrix that is singular or nearly so
+    (:data:`MIN_INERTIA_RATIO`) at any of a few configurations, naming the joint whose links carry no inertia.
     """
 
     name: str
@@ -95,12 +156,15 @@ class Robot:
     damping: np.ndarray | None = None
     home: np.ndarray | None = None
     planar: bool = False  # joints about parallel z axes, motion in the xy-plane (for drawing)
+    joint_names: tuple[str, ...] | None = None
+    link_names: tuple[str, ...] | None = None
 
     def __post_init__(self):
-        if not isinstance(self.name, str) or not _NAME.fullmatch(self.name) or ".." in self.name:
+        name = self.name
+        if not isinstance(name, str) or not _NAME.fullmatch(name) or ".." in name or len(name) > MAX_NAME:
             raise ValueError(
-                f"name must be a string of letters, digits, '_', '-' or '.' (it names the robot's cache file); "
-                f"got {self.name!r}"
+                f"name must be a string of at most {MAX_NAME} letters, digits, '_', '-' or '.' (it names the "
+                f"robot's cache file); got {name!r:.240}"
             )
         S = np.array(self.Slist, dtype=float)
         if S.ndim != 2 or S.shape[0] != 6 or S.shape[1] < 1:
@@ -120,7 +184,10 @@ class Robot:
         put("damping", _frozen(b, (n,), "damping"))
         if self.home is not None:
             put("home", _frozen(self.home, (n,), "home"))
+        put("joint_names", _names(self.joint_names, n, "joint"))
+        put("link_names", _names(self.link_names, n, "link"))
         self._validate()
+        self._check_mass_matrix()
 
     def _validate(self):
         for i in range(self.n):
@@ -163,6 +230,29 @@ class Robot:
             raise ValueError("damping must be non-negative")
         if self.home is not None and np.any((self.home < self.q_limits[:, 0]) | (self.home > self.q_limits[:, 1])):
             raise ValueError("home must lie within q_limits")
+
+    def _check_mass_matrix(self):
+        """Refuse a singular or nearly singular ``M(q)`` (:func:`mass_matrices` at ``q = 0``, ``home`` and 8
+        configurations drawn within the limits): forward dynamics would be NaN or noise. A massless link is
+        fine where the links after it give its joint inertia to move."""
+        lim = np.clip(self.q_limits, -math.pi, math.pi)
+        qs = np.vstack([np.clip(np.zeros(self.n), lim[:, 0], lim[:, 1]),
+                        np.random.default_rng(0).uniform(lim[:, 0], lim[:, 1], (8, self.n))])  # fmt: skip
+        if self.home is not None:
+            qs = np.vstack([qs, self.home])
+        values, vectors = np.linalg.eigh(mass_matrices(self.Mlist, self.Glist, self.Slist, qs))
+        k = int(np.argmin(values[:, 0] / np.maximum(values[:, -1], 1e-300)))
+        low, high = values[k, 0], values[k, -1]
+        if high > 0 and low > MIN_INERTIA_RATIO * high:
+            return
+        j = int(np.argmax(np.abs(vectors[k, :, 0])))  # the joint the (near) null motion turns most
+        massless = [self.link_names[i] for i in range(j, self.n) if not np.any(self.Glist[i])]
+        raise ValueError(
+            f"the mass matrix M(q) is singular or nearly so (eigenvalues {low:.3g} to {high:.3g} at q = "
+            f"{np.round(qs[k], 3).tolist()}): joint {j} ({self.joint_names[j]!r}) moves almost no mass or inertia; "
+            f"give link {self.link_names[j]!r} (or a link after it) a mass and inertia"
+            + (f" (massless links it moves: {massless})" if massless else "")
+        )
 
     @property
     def n(self) -> int:

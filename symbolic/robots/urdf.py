@@ -13,7 +13,18 @@ book's data (ch 4, 8):
   the body's frame. That frame, which ``Mlist`` places, sits at the body's centre of mass with the
   orientation of the joint's child link, so ``G_b = [[I_b, 0], [0, m I]]`` as the book's eq 8.32 has it;
 - position, velocity and effort limits become ``q_limits``, ``qd_limits``, ``tau_limits``
-  (a continuous joint: a full turn, ``[-pi, pi]``), and ``<dynamics damping>`` the joints' damping.
+  (a continuous joint: a full turn, ``[-pi, pi]``), and ``<dynamics damping>`` the joints' damping;
+- the joints' and links' names become :attr:`Robot.joint_names` and :attr:`Robot.link_names`, and ``home`` is
+  the zero configuration (a joint whose range excludes 0: the middle of its range).
+
+The file is checked before anything is built (:func:`checked_urdf`), and anything that would give a
+different robot from the one the file describes is a ``ValueError`` naming the link or joint: XML that is not
+well formed (no recovery: a truncated file is refused, never read as a shorter chain), entity declarations,
+duplicate names, names longer than :data:`~mr_gym.symbolic.robots.model.MAX_NAME`, a joint whose parent or
+child link is missing, a link with two parents and kinematic loops, numbers that are not finite or not as
+many as the attribute takes (an axis of 2 numbers), numbers beyond 1e12 (which would overflow the model's
+equations), a negative mass, or mass 0 with inertia. The chain is
+walked once per link, and it is logged (logger ``"mr_gym"``, level INFO).
 
 Description data carry round-off (``rpy = pi/2`` leaves ``6e-17`` where a zero is meant), and
 every such entry multiplies the size of the symbolic model: entries of the home frames and axes
@@ -29,6 +40,7 @@ from __future__ import annotations
 
 import io
 import itertools
+import logging
 import math
 import re
 import warnings
@@ -36,14 +48,33 @@ from pathlib import Path
 
 import numpy as np
 
+from ..checks import LARGEST
 from ..rigid_motions import trans_inv
-from .model import Robot
+from .model import MAX_NAME, Robot
 
-__all__ = ["SNAP", "from_urdf", "relative_frames", "safe_name", "snap", "to_urdf"]
+__all__ = ["MAX_JOINTS", "SNAP", "checked_urdf", "from_urdf", "relative_frames", "safe_name", "snap", "to_urdf"]
 
 #: entries of home frames and screw axes this close to 0 or +-1 are taken to be exactly that
 SNAP = 1e-10
+#: the most moving joints :func:`from_urdf` takes on a chain unless ``max_joints`` says more: the symbolic
+#: model's cost grows steeply with the joints (a cold environment: 12 s for 7 joints, 15 s for 10, over
+#: 9 minutes for 30; docs/results.md, Scaling)
+MAX_JOINTS = 16
 _MOVING = ("revolute", "continuous", "prismatic")
+#: the numeric attributes the model reads, by element (of a ``<joint>``, or a ``<link>``'s ``<inertial>``), and
+#: how many numbers each holds
+_NUMBERS = {
+    "origin": {"xyz": 3, "rpy": 3},
+    "axis": {"xyz": 3},
+    "mass": {"value": 1},
+    "inertia": dict.fromkeys(("ixx", "ixy", "ixz", "iyy", "iyz", "izz"), 1),
+    "limit": dict.fromkeys(("lower", "upper", "effort", "velocity"), 1),
+    "dynamics": dict.fromkeys(("damping", "friction"), 1),
+    "mimic": dict.fromkeys(("multiplier", "offset"), 1),
+}
+#: a joint or link named like this at the end of a chain is a gripper's, not the arm's
+_GRIPPER = re.compile(r"grip|finger|jaw|claw", re.IGNORECASE)
+_LOG = logging.getLogger("mr_gym")
 
 
 def snap(a):
@@ -54,21 +85,130 @@ def snap(a):
     return a
 
 
-def _load(source):
-    """A yourdfpy ``URDF`` from a path or from the XML text itself."""
-    try:
-        import yourdfpy
-    except ImportError as e:  # pragma: no cover - depends on the install
-        raise ImportError("from_urdf needs yourdfpy: pip install 'mr-gym[urdf]'") from e
-    opts = dict(build_scene_graph=False, load_meshes=False, build_collision_scene_graph=False,
-                load_collision_meshes=False)  # fmt: skip
+def _parse(source):
+    """The root ``<robot>`` element of a URDF (a path or the XML text), parsed strictly: no recovery of broken
+    XML, no entities, nothing fetched."""
+    from lxml import etree  # yourdfpy's own XML library
+
     text = str(source)
     is_xml = text.lstrip().startswith("<")
     if not is_xml and not Path(text).is_file():
         raise ValueError(f"source must be a URDF file or its XML text; {text[:80]!r} is neither")
+    parser = etree.XMLParser(recover=False, resolve_entities=False, no_network=True, load_dtd=False,
+                             remove_blank_text=True, remove_comments=True, remove_pis=True)  # fmt: skip
     try:
-        return yourdfpy.URDF.load(io.StringIO(text) if is_xml else text, **opts)
-    except Exception as e:  # lxml's and yourdfpy's own errors, of many kinds
+        root = etree.fromstring(text.encode(), parser) if is_xml else etree.parse(text, parser).getroot()
+    except (etree.XMLSyntaxError, OSError, ValueError) as e:
+        raise ValueError(f"cannot read the URDF: it is not well-formed XML ({type(e).__name__}: {e})") from None
+    entity = next((e for e in root.iter() if isinstance(e, etree._Entity)), None)
+    if entity is not None or root.getroottree().docinfo.internalDTD is not None:
+        raise ValueError(f"cannot read the URDF: it declares or uses XML entities ({entity!r}); expand them first")
+    if root.tag != "robot":
+        raise ValueError(f"cannot read the URDF: its root element is <{root.tag}>, not <robot>")
+    return root
+
+
+def _where(element) -> str:
+    """``"joint 'j2'"`` or ``"link 'l1'"``: the named URDF element ``element`` belongs to."""
+    while element is not None and element.tag not in ("joint", "link"):
+        element = element.getparent()
+    return "the robot" if element is None else f"{element.tag} {element.get('name')!r}"
+
+
+def _check_numbers(element, tags=_NUMBERS):
+    """Every numeric attribute the model reads below ``element`` holds as many finite numbers as it should."""
+    for child in element:
+        for attr, count in tags.get(child.tag, {}).items():
+            text = child.get(attr)
+            if text is None:
+                continue
+            try:
+                values = [float(x) for x in text.split()]
+            except ValueError:
+                values = None
+            if values is None or len(values) != count or not all(abs(x) <= LARGEST for x in values):
+                want = "a finite number" if count == 1 else f"{count} finite numbers"
+                want += f" of size at most {LARGEST:g}"
+                raise ValueError(f"{_where(child)}: <{child.tag} {attr}={text!r:.80}> must be {want}")
+
+
+def _check_mass(link):
+    """A link's ``<inertial>``: mass not negative, and mass 0 only without inertia (a dummy link)."""
+    inertial = link.find("inertial")
+    mass = None if inertial is None or inertial.find("mass") is None else inertial.find("mass").get("value")
+    if mass is None:
+        return
+    mass = float(mass)
+    inertia = inertial.find("inertia")
+    moments = [] if inertia is None else [float(inertia.get(k) or 0.0) for k in _NUMBERS["inertia"]]
+    if mass < 0:
+        raise ValueError(f"link {link.get('name')!r}: mass {mass:g} is negative")
+    if mass == 0 and any(moments):
+        raise ValueError(f"link {link.get('name')!r}: mass 0 with a non-zero inertia is no rigid body; give it its "
+                         "mass, or no <inertial> (a massless dummy link)")  # fmt: skip
+
+
+def checked_urdf(source):
+    """The URDF's root element after the checks of the module docstring (a ``ValueError`` names the link or
+    joint at fault)."""
+    root = _parse(source)
+    names = {}
+    for element in root.iterchildren("link", "joint"):
+        name = element.get("name")
+        if not name or len(name) > MAX_NAME:
+            raise ValueError(f"every {element.tag} needs a name of 1 to {MAX_NAME} characters; got {name!r:.80}")
+        if (element.tag, name) in names:
+            raise ValueError(f"two {element.tag}s are named {name!r}: names must be distinct")
+        names[element.tag, name] = element
+    if not any(tag == "link" for tag, _ in names):
+        raise ValueError("the URDF has no links")
+    if len(root.get("name") or "") > MAX_NAME:
+        raise ValueError(f"the robot's name is longer than {MAX_NAME} characters: {root.get('name')!r:.80}...")
+    parent_of = {}  # child link -> (joint, parent link)
+    for joint in root.iterchildren("joint"):
+        _check_numbers(joint)
+        ends = []
+        for end in ("parent", "child"):
+            link = joint.find(end)
+            link = None if link is None else link.get("link")
+            if ("link", link) not in names:
+                raise ValueError(f"joint {joint.get('name')!r}: its {end} link {link!r} is not a link of the URDF")
+            ends.append(link)
+        parent, child = ends
+        if child in parent_of:
+            raise ValueError(f"link {child!r} is the child of two joints, {parent_of[child][0]!r} and "
+                             f"{joint.get('name')!r}: a kinematic loop, not a tree")  # fmt: skip
+        parent_of[child] = (joint.get("name"), parent)
+    for start in parent_of:  # each link's way up to its root, visiting each link once
+        seen, x = [start], start
+        while x in parent_of:
+            x = parent_of[x][1]
+            if x in seen:
+                loop = [parent_of[y][0] for y in seen[seen.index(x) :]]
+                raise ValueError(f"the joints {loop} form a kinematic loop through link {x!r}: a URDF is a tree")
+            seen.append(x)
+    for link in root.iterchildren("link"):
+        inertial = link.find("inertial")
+        if inertial is not None:
+            _check_numbers(inertial)
+        _check_mass(link)
+    return root
+
+
+def _load(source):
+    """A yourdfpy ``URDF`` of a checked URDF (:func:`checked_urdf`; a path or the XML text)."""
+    try:
+        import yourdfpy
+        from lxml import etree
+    except ImportError as e:  # pragma: no cover - depends on the install
+        raise ImportError("from_urdf needs yourdfpy: pip install 'mr-gym[urdf]'") from e
+    root = checked_urdf(source)
+    root.set("name", root.get("name") or "urdf_robot")  # a robot's name is optional here: it labels, no more
+    opts = dict(build_scene_graph=False, load_meshes=False, build_collision_scene_graph=False,
+                load_collision_meshes=False)  # fmt: skip
+    try:
+        return yourdfpy.URDF.load(io.BytesIO(etree.tostring(root)), **opts)
+    except Exception as e:  # yourdfpy's own errors, of many kinds
         raise ValueError(f"cannot read the URDF ({type(e).__name__}: {e})") from None
 
 
@@ -108,13 +248,16 @@ def safe_name(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.\-]", "_", name).strip(".") or "urdf_robot"
 
 
-def from_urdf(source, base_link=None, tip_link=None, gravity=(0.0, 0.0, -9.81), name=None, **robot_kwargs) -> Robot:
+def from_urdf(source, base_link=None, tip_link=None, gravity=(0.0, 0.0, -9.81), name=None, *,
+              max_joints: int = MAX_JOINTS, **robot_kwargs) -> Robot:  # fmt: skip
     """A validated :class:`Robot` of the chain ``base_link`` -> ``tip_link`` of a URDF (a path or the XML text).
 
     ``base_link`` defaults to the tree's root; ``tip_link`` to its only leaf (a tree with several
-    leaves names them in the error). Fixed joints are merged, side branches locked; ``robot_kwargs``
-    (``damping``, ``home``, ``planar``, ...) go to :class:`Robot`. Errors (a ``ValueError``) for:
-    mimic, floating or planar joints on the chain, a tip not below the base, no moving joint.
+    leaves names them in the error, and so does a chain whose last joint is a gripper's, by its name:
+    grip, finger, jaw, claw). Fixed joints are merged, side branches locked; ``robot_kwargs``
+    (``damping``, ``home``, ``planar``, ...) go to :class:`Robot`. Errors (a ``ValueError``) for: the
+    file's defects (:func:`checked_urdf`), mimic, floating or planar joints on the chain, a tip not below
+    the base, no moving joint, more than ``max_joints`` (:data:`MAX_JOINTS`) moving joints.
     """
     urdf = _load(source)
     joints = {j.child: j for j in urdf.robot.joints}
@@ -131,14 +274,16 @@ def from_urdf(source, base_link=None, tip_link=None, gravity=(0.0, 0.0, -9.81), 
         if link_name is not None and link_name not in links:
             raise ValueError(f"{which} {link_name!r} is not a link of the URDF; its links are {sorted(links)}")
 
-    def below(link_name):
-        out, todo = [], [link_name]
+    def below(link_name):  # each link once (checked_urdf refused loops and links with two parents)
+        out, todo, seen = [], [link_name], {link_name}
         while todo:
             x = todo.pop()
             out.append(x)
-            todo += [j.child for j in children.get(x, [])]
+            todo += [j.child for j in children.get(x, []) if j.child not in seen]
+            seen.update(j.child for j in children.get(x, []))
         return out
 
+    chosen = tip_link is not None
     if tip_link is None:
         leaves = [x for x in below(base_link) if not children.get(x)]
         if len(leaves) != 1:
@@ -147,11 +292,17 @@ def from_urdf(source, base_link=None, tip_link=None, gravity=(0.0, 0.0, -9.81), 
     chain = []  # joints from the base to the tip
     x = tip_link
     while x != base_link:
-        if x not in joints:
+        if x not in joints or len(chain) > len(joints):
             raise ValueError(f"tip_link {tip_link!r} is not below base_link {base_link!r}")
         chain.append(joints[x])
         x = joints[x].parent
     chain.reverse()
+    last = next((j for j in reversed(chain) if j.type in _MOVING), None)
+    if not chosen and last is not None and (_GRIPPER.search(last.name) or _GRIPPER.search(last.child)):
+        raise ValueError(
+            f"the only leaf {tip_link!r} is reached through joint {last.name!r}, a gripper's by its name; pass "
+            f"tip_link: {last.parent!r} for the arm without it, or {tip_link!r} to make it an arm joint"
+        )
     for j in chain:
         if j.type not in (*_MOVING, "fixed"):
             raise ValueError(f"joint {j.name!r} is {j.type}: only revolute, continuous, prismatic and fixed joints "
@@ -161,6 +312,12 @@ def from_urdf(source, base_link=None, tip_link=None, gravity=(0.0, 0.0, -9.81), 
     moving = [j for j in chain if j.type in _MOVING]
     if not moving:
         raise ValueError(f"no revolute, continuous or prismatic joint between {base_link!r} and {tip_link!r}")
+    if len(moving) > max_joints:
+        raise ValueError(
+            f"the chain {base_link!r} -> {tip_link!r} has {len(moving)} moving joints, more than max_joints = "
+            f"{max_joints}: its symbolic model would take a long time to derive and compile (over 9 minutes "
+            "for 30 joints); pass a nearer tip_link, or a larger max_joints knowingly"
+        )
 
     # home frames of every link below the base (side branches locked at zero)
     home = {base_link: np.eye(4)}
@@ -227,6 +384,14 @@ def from_urdf(source, base_link=None, tip_link=None, gravity=(0.0, 0.0, -9.81), 
     name = safe_name(name or urdf.robot.name or "urdf_robot")
     if "damping" not in robot_kwargs:  # the joints' <dynamics damping=...>, where the file gives it
         robot_kwargs["damping"] = [float(j.dynamics.damping or 0.0) if j.dynamics is not None else 0.0 for j in moving]
+    lo, hi = np.array(limits).T
+    robot_kwargs.setdefault("home", np.where((lo <= 0) & (hi >= 0), 0.0, (lo + hi) / 2))
+    robot_kwargs.setdefault("joint_names", [j.name for j in moving])
+    robot_kwargs.setdefault("link_names", [j.child for j in moving])
+    locked = [j.name for x in below(base_link) for j in children.get(x, []) if j.type in _MOVING and j not in moving]
+    _LOG.info("from_urdf %s: chain %r -> %r, joints %s%s", name, base_link, tip_link,
+              ", ".join(f"{j.name} ({j.type})" for j in moving),
+              f"; side joints locked at 0: {', '.join(locked)}" if locked else "")  # fmt: skip
     try:
         return Robot(name=name, M=M, Slist=S, Mlist=Mlist, Glist=Glist, gravity=gravity, q_limits=limits,
                      qd_limits=speeds, tau_limits=efforts, **robot_kwargs)  # fmt: skip
