@@ -13,8 +13,10 @@ GYM_OLDEST ?= 1.1.0
 
 # Ray RLlib pins Gymnasium 1.2.2: its test runs in a virtual environment of its own.
 VENV_RLLIB ?= .venv-rllib
+# torchrl, skrl and Tianshou (the clients extra) are tested in theirs, apart from [dev]
+VENV_CLIENTS ?= .venv-clients
 
-.PHONY: demo test test-oldest test-rllib lint bench notebooks site handout browser clean
+.PHONY: demo test test-oldest test-rllib test-clients lint bench notebooks site handout browser clean
 
 $(VENV)/.installed-%: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -57,6 +59,13 @@ test-rllib:
 	$(VENV_RLLIB)/bin/python -m pip install -q -e ".[rllib]" "pytest>=8" "hypothesis>=6.100"
 	MR_GYM_REQUIRE_RLLIB=1 $(VENV_RLLIB)/bin/python -m pytest -q -s tests/test_rllib.py
 
+test-clients:
+	test -x $(VENV_CLIENTS)/bin/python || $(PYTHON) -m venv $(VENV_CLIENTS)
+	$(VENV_CLIENTS)/bin/python -m pip install -q --upgrade pip
+	$(VENV_CLIENTS)/bin/python -m pip install -q "$(TORCH)"
+	$(VENV_CLIENTS)/bin/python -m pip install -q -e ".[clients]" "pytest>=8" "hypothesis>=6.100"
+	MR_GYM_REQUIRE_CLIENTS=1 $(VENV_CLIENTS)/bin/python -m pytest -q tests/test_clients.py
+
 lint: $(VENV)/.installed-dev
 	$(VENV)/bin/ruff check mr_gym symbolic envs tests benchmarks examples docs/site
 	$(VENV)/bin/ruff format --check mr_gym symbolic envs tests benchmarks examples docs/site
@@ -77,4 +86,4 @@ bench: $(VENV)/.installed-dev
 	$(PY) -m benchmarks
 
 clean:
-	rm -rf $(VENV) $(VENV_RLLIB) .pytest_cache .ruff_cache .hypothesis .gym-oldest build handouts
+	rm -rf $(VENV) $(VENV_RLLIB) $(VENV_CLIENTS) .pytest_cache .ruff_cache .hypothesis .gym-oldest build handouts

@@ -14,7 +14,17 @@ from pathlib import Path
 from mr_gym import envs
 from mr_gym.envs import baselines
 
-from . import dynamics, envs_speed, ik, results, scaling, training_results, vector_threads, warm_start
+from . import (
+    dynamics,
+    envs_speed,
+    ik,
+    results,
+    scaling,
+    training_load,
+    training_results,
+    vector_threads,
+    warm_start,
+)
 
 HERE = Path(__file__).resolve().parent
 
@@ -43,6 +53,7 @@ def main(argv=None):
     base = baselines.results(envs.ENV_IDS, args.episodes)
     ik_text, iks = ik.run(args.ik_targets)
     scale_text, scale = scaling.run()
+    load_text, load = training_load.run()
     blocks = {
         "headline": results.headline(dyn, env, iks, _training(args.training)),
         "dynamics": dyn_text,
@@ -54,7 +65,8 @@ def main(argv=None):
         "at the last step.\n\n" + baselines.table(base),
         "ik": ik_text,
         "scaling": scale_text,
-        "targets": results.targets(dyn, env, base, iks, scale, threads, warm),
+        "training_load": load_text,
+        "targets": results.targets(dyn, env, base, iks, scale, threads, warm, load),
     }
     blocks = {k: results.block(k, v) for k, v in blocks.items()}
     parts = [
@@ -79,6 +91,8 @@ def main(argv=None):
         blocks["ik"],
         "## Scaling with the arm (`python -m benchmarks.scaling`)",
         blocks["scaling"],
+        "## Training beside other work (`python -m benchmarks.training_load`)",
+        blocks["training_load"],
         "## Targets",
         blocks["targets"],
     ]

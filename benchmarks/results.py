@@ -21,7 +21,9 @@ def block(name: str, text: str) -> str:
     return f"<!-- results:{name} -->\n{text.strip()}\n<!-- /results -->"
 
 
-def targets(dyn: dict, env: dict, base: list[dict], iks: dict, scale: dict, threads: dict, warm: dict) -> str:
+def targets(
+    dyn: dict, env: dict, base: list[dict], iks: dict, scale: dict, threads: dict, warm: dict, load: dict | None = None
+) -> str:
     """Each target beside what this run measured."""
     fd = dyn["forward dynamics"]
     per_state = dyn["forward dynamics, batch"]["ours_us_per_state"]
@@ -57,6 +59,16 @@ def targets(dyn: dict, env: dict, base: list[dict], iks: dict, scale: dict, thre
         slowest = max(warm, key=lambda e: warm[e]["warm"]["seconds"])
         rows.append((f"warm start: `make_vec` 1024 envs + reset + 100 steps, fresh process (slowest: `{slowest}`)",
                      "<= 1.5 s", warm[slowest]["warm"]["seconds"], "{:.2f} s"))  # fmt: skip
+    if load:
+        quiet = load["quiet, default"]
+        rows += [
+            ("PPO Reach2R, one core busy, vs `threads=1` under the same load", "<= 1.2x",
+             load["one core busy, default"] / load["one core busy, threads=1"], "{:.2f}x"),
+            ("PPO Reach2R, two seeds at once, each vs one alone", "<= 2.2x", load["two seeds at once (each)"] / quiet,
+             "{:.2f}x"),
+            ('PPO Reach2R quiet, vs the env\'s own thread choice (the default before)', "<= 1.1x",
+             quiet / load['quiet, threads="auto"'], "{:.2f}x"),
+        ]  # fmt: skip
     panda, ur5 = scale.get("panda (URDF)"), scale.get("ur5")
     if panda and ur5:
         rows += [

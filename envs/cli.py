@@ -34,9 +34,16 @@ class _Parser(argparse.ArgumentParser):
         _refuse(f"{where + ': ' if where else ''}{message} (see {self.prog} --help)")
 
 
+#: the characters ``str.splitlines`` breaks a line at
+_LINE_BREAKS = "\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029"
+
+
 def _refuse(message: str, status: int = 2):
-    """The one line ``mr-gym: MESSAGE`` on stderr (line breaks in it shown as ``\\n``), then exit ``status``."""
-    print("mr-gym: " + message.replace("\r", "\\r").replace("\n", "\\n"), file=sys.stderr)
+    """The one line ``mr-gym: MESSAGE`` on stderr (any line break in it written as its escape, ``\\n``), then
+    exit ``status``."""
+    for c in _LINE_BREAKS:
+        message = message.replace(c, repr(c)[1:-1])
+    print("mr-gym: " + message, file=sys.stderr)
     raise SystemExit(status) from None
 
 

@@ -132,14 +132,6 @@ class ArmVectorEnv(_Frames, VectorEnv):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50, "autoreset_mode": AutoresetMode.NEXT_STEP}
     task_class: type[ArmTask] = ArmTask
 
-    def __init_subclass__(cls, **kwargs):
-        """Every subclass names Gymnasium's ``VectorEnv`` among its direct bases, as this class does: clients
-        that tell an env's kind from the classes it directly derives from (skrl's ``wrap_env``) see a
-        Gymnasium vector env. The method resolution order is unchanged (``VectorEnv`` already follows)."""
-        super().__init_subclass__(**kwargs)
-        if VectorEnv not in cls.__bases__:
-            cls.__bases__ = (*cls.__bases__, VectorEnv)
-
     def __init__(
         self,
         num_envs: int = 1,

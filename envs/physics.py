@@ -67,7 +67,8 @@ class ArmPhysics:
 
     ``sim`` (or its fields ``dt``, ``substeps``, ``integrator``, ``damping`` one by one; unset fields come
     from the robot) says how they are integrated; ``threads`` fixes the thread count of the batched
-    kernels (left out, each kernel chooses from its own timings: :attr:`thread_choices`).
+    kernels (left out or ``"auto"``, each kernel chooses from its own timings: :attr:`thread_choices`; training
+    runs pass 1, see :mod:`mr_gym.envs.training.vecenv`).
     """
 
     def __init__(
@@ -83,7 +84,7 @@ class ArmPhysics:
         damping=None,
         gravity_compensation: bool = False,
         robot_kwargs: dict | None = None,
-        threads: int | None = None,
+        threads: int | str | None = None,
     ):
         self.robot = resolve_robot(robot, robot_kwargs)
         self.model = compile_model(self.robot, progress=True)
@@ -120,7 +121,9 @@ class ArmPhysics:
         self.unstable = np.zeros(self.num, bool)
         self.at_limit = np.zeros(self.num, bool)  # some joint at its position stop after the last step
         self.a = np.zeros((self.num, n))  # the last clipped action
-        if threads is not None:
+        if threads == "auto":
+            threads = None
+        elif threads is not None:
             check_count("threads", threads, most=numba.config.NUMBA_NUM_THREADS)
         self.requested_threads = threads
         #: the fused kernels of this robot (:mod:`mr_gym.envs.fused`), loaded from the disk cache
@@ -141,6 +144,11 @@ class ArmPhysics:
             counts = [1]
         else:
             counts = thread_candidates(usable_cpus())
+        if max(counts) > 1:
+            # OpenMP workers sleep after a parallel region instead of spinning on a core that the work between
+            # steps (torch's update) needs; an OpenMP runtime reads it when it starts: numba's here (and torch's,
+            # if torch is imported after this); a value the user set is kept
+            os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
         builds = {
             k: on_threads(self.fused[f"{kernel}_parallel"], k) if k > 1 else self.fused[f"{kernel}_serial"]
             for k in counts

@@ -126,7 +126,7 @@ def test_a_private_fallback_made_first_by_another_user_is_not_used(world):
     _give_away(usual, planted)
     blocked = tmp_path / "a_file"
     blocked.write_text("the configured cache is a file: the fallback is needed")
-    source, err = _victim(blocked, tmpdir)
+    source, _err = _victim(blocked, tmpdir)
     assert not marker.exists()
     assert source.parent != usual and source.parent.name.startswith(f"mr-gym-cache-{os.getuid()}-")
     st = source.parent.stat()

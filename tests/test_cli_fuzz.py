@@ -55,7 +55,12 @@ toml_values = st.recursive(
     ),
     max_leaves=6,
 )
-values = st.one_of(toml_values, st.text(max_size=20))  # raw text: a bare word, or broken TOML
+plausible = st.one_of(  # values in or near the ranges, so that many commands get as far as building the model
+    st.integers(-1, 300).map(str),
+    st.floats(0, 1.5).map(repr),
+    st.sampled_from(["true", "false", "[64, 64]", "{pi = [32], vf = [32]}", "{pi = [8], qf = [8]}", "lin_1e-3"]),
+)
+values = st.one_of(plausible, toml_values, st.text(max_size=20))  # raw text: a bare word, or broken TOML
 hp_keys = st.one_of(st.sampled_from([*HYPERPARAMETERS, "n_envs", "timesteps", "device", "policy"]), st.text(max_size=8))
 env_keys = st.one_of(st.sampled_from(sorted(training.env_arguments(ENV))), st.text(max_size=8))
 items = st.one_of(

@@ -2,11 +2,13 @@
 for torchrl, skrl and Tianshou (docs/environments.md, "torchrl, skrl, Tianshou").
 
 The client tests skip where the client is not installed (the main ``.venv`` has none of them); ``make test-clients``
-runs this file in ``.venv-clients``, which has all three.
+runs this file in ``.venv-clients`` (the ``clients`` extra), with ``MR_GYM_REQUIRE_CLIENTS=1`` turning those skips
+into failures.
 """
 
 from __future__ import annotations
 
+import importlib
 import os
 import re
 import shutil
@@ -29,6 +31,13 @@ if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
+
+
+def _client(module: str):
+    """``module`` imported, or the test skipped with the reason (a failure under ``MR_GYM_REQUIRE_CLIENTS=1``)."""
+    if os.environ.get("MR_GYM_REQUIRE_CLIENTS") == "1":
+        return importlib.import_module(module)
+    return pytest.importorskip(module, reason=f"{module} is not installed here (make test-clients installs it)")
 
 
 def _project() -> dict:
@@ -138,8 +147,8 @@ def test_torchrl_disabled_autoreset_for_box_and_dict_observations():
     """``GymWrapper(gym.make_vec(id, num_envs, autoreset_mode="disabled"))``: torchrl resets the ended sub-envs
     itself (``reset_mask``); a DISABLED env refuses to step an ended sub-env, so a rollout across two time-outs
     that completes shows every reset was made."""
-    pytest.importorskip("torch")
-    pytest.importorskip("torchrl")
+    _client("torch")
+    _client("torchrl")
     from torchrl.envs import GymWrapper
 
     for env_id in ("mr/Reach2R-v0", "mr/GoalReachUR5-v0"):  # a Box and a Dict observation
@@ -151,8 +160,8 @@ def test_torchrl_disabled_autoreset_for_box_and_dict_observations():
 
 
 def test_torchrl_rejects_next_step_and_takes_same_step_for_box():
-    pytest.importorskip("torch")
-    pytest.importorskip("torchrl")
+    _client("torch")
+    _client("torchrl")
     from torchrl.envs import GymWrapper
 
     with pytest.raises(RuntimeError, match="SAME_STEP or DISABLED"):
@@ -166,8 +175,8 @@ def test_torchrl_rejects_next_step_and_takes_same_step_for_box():
 def test_skrl_wrap_env_detects_the_native_vector_env():
     """``wrap_env(gym.make_vec(id, num_envs, autoreset_mode="same_step"))``: skrl's Gymnasium wrapper, vectorised,
     and its ``render`` through the vector env's ``call("render")``."""
-    torch = pytest.importorskip("torch")
-    pytest.importorskip("skrl")
+    torch = _client("torch")
+    _client("skrl")
     from skrl.envs.wrappers.torch import wrap_env
     from skrl.envs.wrappers.torch.gymnasium_envs import GymnasiumWrapper
 
@@ -189,8 +198,8 @@ def test_skrl_wrap_env_detects_the_native_vector_env():
 def test_tianshou_dummy_vector_env_of_single_envs():
     """Tianshou steps its own vector envs of single envs: ``DummyVectorEnv([lambda: gym.make(id)] * n)``,
     collected by its ``Collector`` (here with uniform random actions)."""
-    pytest.importorskip("torch")
-    pytest.importorskip("tianshou")
+    _client("torch")
+    _client("tianshou")
     from tianshou.algorithm.algorithm_base import Policy
     from tianshou.data import Batch, Collector, VectorReplayBuffer
     from tianshou.env import DummyVectorEnv

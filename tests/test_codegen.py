@@ -206,8 +206,9 @@ def test_a_warm_process_loads_the_fused_env_kernels_instead_of_compiling(tmp_pat
     and cached by numba: a fresh process with a warm cache compiles nothing and computes the same numbers."""
     env = dict(os.environ, MR_GYM_CACHE=str(tmp_path))
     runs = [
-        subprocess.run([sys.executable, "-c", VECTOR_CHILD], env=env, cwd=tmp_path, capture_output=True, text=True,
-                       timeout=600)  # fmt: skip
+        subprocess.run(
+            [sys.executable, "-c", VECTOR_CHILD], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=600
+        )
         for _ in range(2)
     ]
     assert all(r.returncode == 0 for r in runs), [r.stderr for r in runs]
@@ -231,7 +232,7 @@ def test_eight_processes_at_once_leave_no_kernel_counted_as_damaged(tmp_path):
         assert compiler.cache.damaged_numba_files(src) == [], src.name
         manifest = src.with_name(src.stem + ".numba.json")
         assert manifest.exists() and ".tmp" not in manifest.read_text()
-    warm, err = _child(tmp_path)
+    _warm, err = _child(tmp_path)
     assert "numba compiled" not in err and "deriving" not in err  # nothing rebuilt afterwards
 
 

@@ -232,8 +232,10 @@ def test_observations_stay_finite_and_in_bounds_under_extreme_actions(env_id):
 
 
 def test_instability_terminates_with_a_reason_and_no_nan():
-    # motors a billion times too strong: the state overflows within a step
-    env = gym.make("mr/Reach2R-v0", robot_kwargs={"gravity": envs.TABLE, "tau_limits": (1e300, 1e300)}).unwrapped
+    # motors far too strong: the state overflows within a step. A Robot with such limits is refused when it is
+    # built (docs/reliability.md, finite by construction), so the physics' own copy of the limits is raised here
+    env = gym.make("mr/Reach2R-v0").unwrapped
+    env.task.physics.tau_limits[:] = 1e300
     env.reset(seed=0)
     obs, r, term, _trunc, info = env.step(np.ones(2, np.float32))
     assert term and "unstable" in info["reason"]
@@ -386,3 +388,51 @@ def test_sb3_trains_on_the_adapter_and_on_a_subprocess_vec_env():
         learns(sub, 128)
     finally:
         sub.close()
+
+
+def test_vector_env_call_get_attr_set_attr_as_sync_vector_env():
+    """SyncVectorEnv's call / get_attr / set_attr, one value a sub-env: frames, single spaces, each sub-env's
+    generator; an attribute the batch shares takes one value, and unequal ones, unknown names or a batch
+    method through call are refused by name."""
+    venv = gym.make_vec("mr/Reach2R-v0", num_envs=3, render_mode="rgb_array")
+    sync = gym.make_vec("mr/Reach2R-v0", num_envs=3, vectorization_mode="sync", render_mode="rgb_array")
+    venv.reset(seed=0)
+    sync.reset(seed=0)
+    frames = venv.call("render")
+    assert isinstance(frames, tuple) and len(frames) == 3 and frames[0].dtype == np.uint8
+    assert [f.shape for f in frames] == [f.shape for f in sync.call("render")]
+    assert venv.get_attr("observation_space") == sync.get_attr("observation_space")
+    assert venv.get_attr("action_space") == sync.get_attr("action_space")
+    assert venv.call("render_mode") == sync.get_attr("render_mode") == ("rgb_array",) * 3
+    rngs = venv.get_attr("np_random")
+    assert len({id(g) for g in rngs}) == 3
+    venv.set_attr("np_random", [np.random.default_rng(s) for s in (5, 5, 5)])
+    assert [g.random() for g in venv.get_attr("np_random")] == [np.random.default_rng(5).random()] * 3
+    venv.set_attr("max_episode_steps", 7)
+    assert venv.get_attr("max_episode_steps") == (7, 7, 7)
+    venv.set_attr("max_episode_steps", [9, 9, 9])
+    venv.reset(seed=0)
+    for _ in range(9):
+        truncated = venv.step(np.zeros((3, 2), np.float32))[3]
+    assert truncated.all()
+    with pytest.raises(ValueError, match="share 'max_episode_steps'"):
+        venv.set_attr("max_episode_steps", [1, 2, 3])
+    with pytest.raises(ValueError, match="give one value or 3; got 2"):
+        venv.set_attr("max_episode_steps", [1, 1])
+    with pytest.raises(AttributeError, match="no settable attribute 'no_such'"):
+        venv.set_attr("no_such", 1)
+    with pytest.raises(AttributeError, match="no attribute 'no_such'"):
+        venv.get_attr("no_such")
+    with pytest.raises(AttributeError, match=r"call\('reset'\).*whole batch"):
+        venv.call("reset")
+    with pytest.warns(UserWarning, match="without a render_mode"):  # no render_mode: None a sub-env, as Sync
+        assert gym.make_vec("mr/Reach2R-v0", num_envs=2).call("render") == (None, None)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_vector_env_classes_name_gymnasium_vector_env_among_their_direct_bases(env_id):
+    """Clients that tell a vector env by the classes it directly derives from (skrl's ``wrap_env``) see one."""
+    venv = gym.make_vec(env_id, num_envs=2)
+    assert gym.vector.VectorEnv in type(venv).__bases__
+    assert type(venv).__mro__.index(gym.vector.VectorEnv) > type(venv).__mro__.index(envs.ArmVectorEnv)
+    venv.close()

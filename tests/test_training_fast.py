@@ -36,6 +36,22 @@ def test_ppo_is_tuned_for_the_batched_physics():
     assert "--n-envs 256" in training.train_command(config, "runs/x")
 
 
+def test_training_gives_the_batched_physics_one_thread_unless_told():
+    """Training's vector env runs its kernels on one thread (docs/reliability.md: what the env's own choice cost
+    a training loop beside a busy core); ``--env-kwarg threads=...`` still chooses, ``"auto"`` the env's choice."""
+    from mr_gym.symbolic.jit.threads import usable_cpus
+
+    def physics(**kw):
+        venv = training.make_vec_env("mr/Reach2R-v0", 128, 0, kw)
+        return venv.venv.venv.unwrapped.task.physics
+
+    assert physics().threads == {"physics": 1, "observe": 1}
+    assert all(list(c.builds) == [1] for c in physics().thread_choices.values())
+    auto = physics(threads="auto")
+    assert all(max(c.builds) == usable_cpus() for c in auto.thread_choices.values())
+    assert training.training_env_kwargs({"threads": 2, "ctrl_cost": 0.1}) == {"threads": 2, "ctrl_cost": 0.1}
+
+
 def test_batched_evaluation_is_the_same_episodes():
     """All episodes at once in one vector env, seeded like the single env's one by one: the same numbers for a
     deterministic policy that takes a batch as well as one observation."""

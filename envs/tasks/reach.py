@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.vector import VectorEnv
 
 from mr_gym.symbolic.checks import check_number
 
@@ -200,7 +201,7 @@ class ReachEnv(ArmEnv):
     task_class = ReachTask
 
 
-class ReachVectorEnv(ArmVectorEnv):
+class ReachVectorEnv(ArmVectorEnv, VectorEnv):  # VectorEnv named: skrl reads direct bases
     """The native batched form of :class:`ReachEnv` (``gymnasium.make_vec`` uses it)."""
 
     task_class = ReachTask
@@ -231,7 +232,7 @@ class GoalReachEnv(ArmEnv):
         return self.task.compute_reward(achieved_goal, desired_goal, info)
 
 
-class GoalReachVectorEnv(ArmVectorEnv):
+class GoalReachVectorEnv(ArmVectorEnv, VectorEnv):  # VectorEnv named: skrl reads direct bases
     """The native batched form of :class:`GoalReachEnv`."""
 
     task_class = GoalReachTask

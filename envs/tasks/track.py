@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from gymnasium.vector import VectorEnv
 
 from mr_gym.symbolic.checks import check_number
 
@@ -133,7 +134,7 @@ class TorqueTrackEnv(ArmEnv):
     task_class = TrackTask
 
 
-class TorqueTrackVectorEnv(ArmVectorEnv):
+class TorqueTrackVectorEnv(ArmVectorEnv, VectorEnv):  # VectorEnv named: skrl reads direct bases
     """The native batched form of :class:`TorqueTrackEnv`."""
 
     task_class = TrackTask

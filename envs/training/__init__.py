@@ -2,7 +2,9 @@
 
 One module a job, imported one way (each only from those above it in this list):
 
-- :mod:`.errors` — :class:`RunError`, :class:`RunInterrupted`, the count check of an argument;
+- :mod:`.errors` — :class:`RunError`, :class:`RunInterrupted`;
+- :mod:`.limits` — the hyperparameters a run takes with their ranges, the limits of a run's counts and of
+  its buffer's memory (:func:`~.limits.check_hyperparams`, :func:`~.limits.check_run_count`);
 - :mod:`.hyperparams` — the tuned values of ``hyperparams.toml``, merged: the algorithm's defaults, the
   env's preset, the env's own values (:func:`load_hyperparams`, :func:`tuned_run`);
 - :mod:`.algorithms` — the one registry of algorithms (:data:`ALGORITHMS`) and how each is built and loaded;
@@ -10,13 +12,14 @@ One module a job, imported one way (each only from those above it in this list):
   hyperparameters; it is the run folder's ``config.json``), :class:`TrainOptions` (how: evaluation
   sizes, threads, progress), env arguments and command-line pairs checked;
 - :mod:`.vecenv` — the vector env a run trains on (:func:`make_vec_env`);
-- :mod:`.rundir` — the run folder: its layout, ``state.json``, checks before writing, :func:`load_run`;
+- :mod:`.rundir` — the run folder: its layout, ``state.json``, checks before writing (folders, files, JSON
+  shapes, a model's spaces), :func:`load_run`;
 - :mod:`.evaluation` — :func:`compare` (trained vs model-based vs random), :func:`evaluate_run`,
   :func:`render_run`;
 - :mod:`.callbacks` — the learning curve (``curve.json``, :func:`time_to`) and checkpoints;
 - :mod:`.plots` — :func:`plot_curves`;
-- :mod:`.commands` — :func:`train`, :func:`resume` (an interrupted or crashed run, to its total steps),
-  :func:`train_command`;
+- :mod:`.commands` — :func:`train`, :func:`resume` (an interrupted or crashed run, to its total steps; either
+  with ``check=True``: checked and built, nothing written), :func:`train_command`;
 - :mod:`.zoo` — rl-zoo3 hyperparameter files from the same table.
 
 The command line (:mod:`mr_gym.envs.cli`) only parses arguments into these types.
@@ -31,10 +34,11 @@ from .evaluation import compare, evaluate_run, render_run
 from .hyperparams import load_hyperparams, tuned_run
 from .plots import plot_curves
 from .rundir import load_run
-from .vecenv import make_vec_env
+from .vecenv import ENV_THREADS, make_vec_env, training_env_kwargs
 
 __all__ = [
     "ALGORITHMS",
+    "ENV_THREADS",
     "Algorithm",
     "RunConfig",
     "RunError",
@@ -54,5 +58,6 @@ __all__ = [
     "time_to",
     "train",
     "train_command",
+    "training_env_kwargs",
     "tuned_run",
 ]

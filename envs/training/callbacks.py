@@ -11,6 +11,7 @@ from ..baselines import evaluate
 from .config import RunConfig
 from .evaluation import deterministic_policy
 from .rundir import checkpoint_path, write_state
+from .vecenv import training_env_kwargs
 
 __all__ = ["checkpoint_callback", "curve_callback", "time_to"]
 
@@ -52,7 +53,7 @@ def curve_callback(config: RunConfig, out: Path, every: int, episodes: int):
             seconds = self.seconds() if self.t0 is not None else self.seconds_before
             t = time.perf_counter()
             r = evaluate(config.env, deterministic_policy(model), episodes=episodes, seed=config.seed + 10_000,
-                         batched=True, **config.env_kwargs)  # fmt: skip
+                         batched=True, **training_env_kwargs(config.env_kwargs))  # fmt: skip
             self.eval_seconds += time.perf_counter() - t
             self.points.append({"timesteps": int(timesteps), "seconds": round(seconds, 2), **r})
             (out / "curve.json").write_text(json.dumps(self.points, indent=1))

@@ -96,31 +96,35 @@ def check_env_kwargs(env_id: str, kwargs: dict) -> dict:
     return out
 
 
+#: how the command line's error names a plain type an env argument takes
+_TYPE_WORDS = {bool: "true or false", float: "a number", int: "a whole number", str: "a string"}
+
+
 def _env_value(env_id: str, key: str, value, allowed: set):
-    """One env argument checked against the plain types its hint allows (empty: any value)."""
+    """One env argument checked against the plain types its hint allows (empty: any value); a number must be
+    finite, ``render_mode`` one of the env's modes."""
+    if not allowed or (value is None and type(None) in allowed):
+        return value
     if bool in allowed and isinstance(value, str) and value.lower() in ("true", "false"):
         value = value.lower() == "true"
     number = isinstance(value, (int, float)) and not isinstance(value, bool)
-    if not allowed or (value is None and type(None) in allowed):
-        return value
-    if bool in allowed and not isinstance(value, bool):
-        raise RunError(f"--env-kwarg {key} takes true or false; got {value!r}")
-    if float in allowed and not number:
-        raise RunError(f"--env-kwarg {key} takes a number; got {value!r}")
-    if float in allowed and not math.isfinite(value):
+    if number and float in allowed and not math.isfinite(value):
         raise RunError(f"--env-kwarg {key} must be finite; got {value!r}")
-    if int in allowed and float not in allowed and not (number and isinstance(value, int)):
-        raise RunError(f"--env-kwarg {key} takes a whole number; got {value!r}")
-    if str in allowed and not isinstance(value, str):
-        raise RunError(f"--env-kwarg {key} takes a string; got {value!r}")
-    if not isinstance(value, tuple(t for t in allowed | ({int} if float in allowed else set()) if isinstance(t, type))):
-        names = " or ".join(sorted(t.__name__ for t in allowed if t is not type(None)))
-        raise RunError(f"--env-kwarg {key} takes a {names}; got {value!r}")
-    if key == "render_mode":
+    others = tuple(t for t in allowed if isinstance(t, type) and t not in (*_TYPE_WORDS, type(None)))
+    if isinstance(value, str) and str in allowed:
         modes = _env_class(env_id).metadata.get("render_modes", [])
-        if value not in modes:
+        if key == "render_mode" and value not in modes:
             raise RunError(f"--env-kwarg render_mode takes one of {', '.join(modes)}; got {value!r}")
-    return value
+        return value
+    if (
+        (isinstance(value, bool) and bool in allowed)
+        or (number and float in allowed)
+        or (number and isinstance(value, int) and int in allowed)
+        or (others and isinstance(value, others))
+    ):
+        return value
+    words = [_TYPE_WORDS[t] for t in _TYPE_WORDS if t in allowed] + [f"a {t.__name__}" for t in others]
+    raise RunError(f"--env-kwarg {key} takes {' or '.join(words)}; got {value!r}")
 
 
 @dataclass(frozen=True)

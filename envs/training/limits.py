@@ -80,7 +80,8 @@ class Param:
     ``choice`` or ``net_arch``; ``low``/``high`` its range (``open_low``: ``low`` itself excluded); ``also``
     values allowed beside the range (``-1``: as many as collected; ``"auto"``); ``prefix`` a string form
     ``PREFIX<number in range>`` (``lin_``: a linear schedule; ``auto_``: learned from an initial value);
-    ``algos`` the algorithms that take it, ``needs`` what it is for where an algorithm does not take it."""
+    ``algos`` the algorithms that take it, ``needs`` what it is for where an algorithm does not take it;
+    ``networks`` the networks a ``net_arch`` table names (``pi`` and ``vf``, or ``pi`` and ``qf``)."""
 
     kind: str
     low: float = 0.0
@@ -90,6 +91,7 @@ class Param:
     prefix: str = ""
     algos: frozenset = ALL
     needs: str = ""
+    networks: tuple = ()
 
     def describe(self) -> str:
         """What the parameter takes, in words."""
@@ -98,7 +100,9 @@ class Param:
         if self.kind == "choice":
             return "one of " + ", ".join(self.also)
         if self.kind == "net_arch":
-            return "a list of 1 to 8 layer widths from 1 to 4096 (or a table of such lists: pi, vf, qf)"
+            return (
+                f"a list of 1 to 8 layer widths from 1 to 4096, or a table of such lists: {' and '.join(self.networks)}"
+            )
         if self.kind == "count":
             text = f"a whole number from {self.low:,} to {self.high:,}"
         else:
@@ -127,7 +131,7 @@ class Param:
         if self.kind == "flag":
             return value if isinstance(value, bool) else None
         if self.kind == "net_arch":
-            return _net_arch(value)
+            return _net_arch(value, self.networks)
         if self.kind == "count":
             n = _whole(value)
             return n if n is not None and (n in self.also or self._in_range(n)) else None
@@ -150,10 +154,10 @@ def _layers(value):
     return [int(w) for w in value] if ok and all(1 <= w <= 4096 for w in value) else None
 
 
-def _net_arch(value):
-    """A list of layer widths, or a table of them by network (``pi``, ``vf``, ``qf``)."""
+def _net_arch(value, networks: tuple):
+    """A list of layer widths, or a table of them, one for each of ``networks``."""
     if isinstance(value, dict):
-        if not value or not set(value) <= {"pi", "vf", "qf"}:
+        if set(value) != set(networks):
             return None
         out = {k: _layers(v) for k, v in value.items()}
         return None if None in out.values() else out
@@ -170,7 +174,7 @@ HYPERPARAMETERS = {
     "learning_rate": Param("rate", 0.0, 1.0, open_low=True, prefix="lin_"),
     "gamma": Param("rate", 0.0, 1.0),
     "batch_size": Param("count", 2, 1_000_000),
-    "net_arch": Param("net_arch"),
+    "net_arch": Param("net_arch", networks=("pi", "qf")),
     "use_sde": Param("flag"),
     "sde_sample_freq": Param("count", 1, 1_000_000, also=(-1,)),
     "buffer_size": Param("count", 1, 10**9, algos=OFF_POLICY),
@@ -205,8 +209,12 @@ _REQUIRES = {"n_sampled_goal": "her", "goal_selection_strategy": "her", "sde_sam
              "use_sde_at_warmup": "use_sde"}  # fmt: skip
 
 
-#: where an algorithm takes a hyperparameter in a narrower form (PPO's entropy coefficient is not learned)
-_NARROWER = {("ppo", "ent_coef"): Param("rate", 0.0, 10.0, algos=frozenset({"ppo"}))}
+#: where an algorithm takes a hyperparameter in another form (PPO's entropy coefficient is not learned; its
+#: networks are the policy and the value function, not Q-functions)
+_NARROWER = {
+    ("ppo", "ent_coef"): Param("rate", 0.0, 10.0, algos=frozenset({"ppo"})),
+    ("ppo", "net_arch"): Param("net_arch", networks=("pi", "vf")),
+}
 
 
 def check_hyperparams(algo: str, hyperparams) -> dict:

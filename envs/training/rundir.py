@@ -129,6 +129,8 @@ def read_state(out: Path) -> dict:
     path = out / STATE
     state = read_json(path, "run state") if path.exists() else {}
     for key, value in state.items():
+        if value is None and key != "status":  # a count not reached yet (an on-policy run's replay buffer: never)
+            continue
         kind = _STATE_FIELDS.get(key)
         ok = kind is not None and isinstance(value, (int, float) if kind is float else kind)
         if not ok or isinstance(value, bool) or (kind is not str and not 0 <= value < 1e300):

@@ -1,4 +1,11 @@
-"""The vector env a run trains on: the batched physics for many arms, SB3's ``DummyVecEnv`` for one."""
+"""The vector env a run trains on: the batched physics for many arms, SB3's ``DummyVecEnv`` for one.
+
+A training run gives the batched physics one thread (:data:`ENV_THREADS`) unless its env arguments say
+otherwise: a kernel's own timings cannot see what its threads cost the rest of the loop (OpenMP workers left
+spinning after each parallel region take the core torch's update needs). The README's PPO command beside one
+busy core took 344 s with the env's own choice and 51 s with one thread, and one thread is as fast on a quiet
+machine (docs/reliability.md, the training-under-load table of ``make bench``).
+"""
 
 from __future__ import annotations
 
@@ -7,7 +14,15 @@ import gymnasium as gym
 from .config import RunConfig
 from .errors import RunError
 
-__all__ = ["make_vec_env", "run_vec_env"]
+__all__ = ["ENV_THREADS", "make_vec_env", "run_vec_env", "training_env_kwargs"]
+
+#: the batched physics' thread count in training, unless ``--env-kwarg threads=...`` (``"auto"``: its own choice)
+ENV_THREADS = 1
+
+
+def training_env_kwargs(env_kwargs=None) -> dict:
+    """A run's env arguments as training uses them: ``threads`` is :data:`ENV_THREADS` unless given."""
+    return {"threads": ENV_THREADS, **(env_kwargs or {})}
 
 
 def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs=None):
@@ -19,7 +34,7 @@ def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs=None):
 
     env_kwargs = env_kwargs or {}
     if n_envs > 1:
-        venv = SB3VecEnv(env_id, num_envs=n_envs, seed=seed, **env_kwargs)
+        venv = SB3VecEnv(env_id, num_envs=n_envs, seed=seed, **training_env_kwargs(env_kwargs))
     else:
         venv = DummyVecEnv([lambda: gym.make(env_id, **env_kwargs)])
         venv.seed(seed)

@@ -100,7 +100,7 @@ def _parse(source):
         root = etree.fromstring(text.encode(), parser) if is_xml else etree.parse(text, parser).getroot()
     except (etree.XMLSyntaxError, OSError, ValueError) as e:
         raise ValueError(f"cannot read the URDF: it is not well-formed XML ({type(e).__name__}: {e})") from None
-    entity = next((e for e in root.iter() if isinstance(e, etree._Entity)), None)
+    entity = next((e for e in root.iter() if e.tag is etree.Entity), None)
     if entity is not None or root.getroottree().docinfo.internalDTD is not None:
         raise ValueError(f"cannot read the URDF: it declares or uses XML entities ({entity!r}); expand them first")
     if root.tag != "robot":
