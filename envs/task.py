@@ -12,7 +12,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-from mr_gym.symbolic.checks import check_number
+from mr_gym.symbolic.checks import check_number, check_vector
 
 from .physics import UNSTABLE, ArmPhysics
 
@@ -61,6 +61,18 @@ class ArmTask:
     def alloc_obs(self) -> None:
         """The observation buffer, ``(num, layout.size)`` float32, that :meth:`compute` writes."""
         self.obs = np.zeros((self.physics.num, self.layout.size), np.float32)
+
+    def checked_home(self, home):
+        """The task's ``home=`` argument: ``None`` (the robot's own home), or ``n`` finite joint values with the
+        non-wrapping joints within their limits."""
+        p = self.physics
+        if home is None:
+            return p.robot.home
+        h = check_vector("home", home, (p.n,))
+        lim = p.q_limits
+        if np.any(~p.wrap & ((h < lim[:, 0]) | (h > lim[:, 1]))):
+            raise ValueError(f"home = {h.tolist()} leaves the joint limits {lim.tolist()}")
+        return h
 
     # ----- options
     def checked_options(self, options) -> dict:

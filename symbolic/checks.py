@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-__all__ = ["LARGEST", "check_count", "check_flag", "check_number"]
+__all__ = ["LARGEST", "check_count", "check_flag", "check_number", "check_vector"]
 
 
 #: the largest weight, cost or time an argument may take: the rewards and clocks built from them stay finite
@@ -45,3 +45,17 @@ def check_flag(name: str, value) -> bool:
     if not isinstance(value, (bool, np.bool_)):
         raise ValueError(f"{name} must be True or False; got {value!r}")
     return bool(value)
+
+
+def check_vector(name: str, value, shape: tuple) -> np.ndarray:
+    """``value`` as a float array of ``shape`` whose entries are finite real numbers no larger than
+    :data:`LARGEST` in size; anything else (a scalar where a vector is due, a string, NaN) names the argument."""
+    try:
+        a = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be real numbers of shape {shape}; got {value!r}") from None
+    if a.shape != tuple(shape):
+        raise ValueError(f"{name} must have shape {tuple(shape)}; got {a.shape} ({value!r})")
+    if not np.all(np.isfinite(a)) or np.abs(a).max(initial=0.0) > LARGEST:
+        raise ValueError(f"{name} must be finite, each entry at most {LARGEST:g} in size; got {a.tolist()}")
+    return a

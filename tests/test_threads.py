@@ -50,11 +50,11 @@ def test_calibrates_then_runs_the_fastest_build():
 
 
 def test_a_prior_runs_from_the_first_call_and_a_wrong_one_is_corrected():
-    """A choice remembered from an earlier process runs from the first call (no calibration); after ``first_gap``
+    """A choice remembered from an earlier process runs from the first call (no calibration); after ``prior_gap``
     seconds of its running the others are timed, and a faster one takes over; every choice is reported."""
     fake = FakeKernels({1: 1.0, 2: 3.0})  # the prior (2 threads) is wrong here: one thread is faster
     made = []
-    choice = fake.choice(window=2, span=0.0, first_gap=5.0, prior=2, on_choice=made.append)
+    choice = fake.choice(window=2, span=0.0, first_gap=100.0, prior=2, prior_gap=5.0, on_choice=made.append)
     assert choice.calibrated and choice.threads == 2
     for _ in range(2):  # ran at once, nothing timed against it yet
         assert choice(0) == 2

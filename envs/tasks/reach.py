@@ -47,7 +47,7 @@ class ReachTask(ArmTask):
             self.reach = 1.2 * float(np.linalg.norm(p.model.fk(qs)[:, :3, 3], axis=1).max())
         self.dims = [0, 1] if r.planar else [0, 1, 2]
         self._dims = np.array(self.dims, dtype=np.int64)
-        self.home = r.home if home is None else np.asarray(home, float)
+        self.home = self.checked_home(home)
         self.target = np.zeros((p.num, len(self.dims)))
         n, k = p.n, len(self.dims)
         self.layout = ObsLayout([("cos_q", n), ("sin_q", n), ("qd", n), ("tip", k), ("target", k), ("error", k)])

@@ -51,7 +51,7 @@ class TrackTask(ArmTask):
         self.success_threshold = check_number("success_threshold", success_threshold, positive=True)
         self.episode_seconds = check_number("episode_seconds", episode_seconds, positive=True)
         p = self.physics
-        self.home = p.robot.home if home is None else np.asarray(home, float)
+        self.home = self.checked_home(home)
         self.q_start = np.zeros((p.num, p.n))
         self.q_goal = np.zeros((p.num, p.n))
         n = p.n

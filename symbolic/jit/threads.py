@@ -85,8 +85,8 @@ class ThreadChoice:
 
     ``prior`` (a count among the builds' keys, e.g. the choice a previous process made for the same kernel and
     batch) skips the first calibration: that build runs from the first call, and the others are timed after
-    ``first_gap`` seconds as above, so a wrong prior costs at most that. ``on_choice(threads)`` is called
-    whenever a choice is made.
+    ``prior_gap`` seconds of its running (then as above), so a prior made in other conditions (a quiet
+    machine, now a busy one) costs at most that. ``on_choice(threads)`` is called whenever a choice is made.
 
     ``threads`` is the count in use; ``cost`` the latest mean seconds a call of each; ``history`` the
     choices made, as ``(call, threads)``.
@@ -103,6 +103,7 @@ class ThreadChoice:
         margin: float = 0.1,
         clock=time.perf_counter,
         prior: int | None = None,
+        prior_gap: float = 0.1,
         on_choice=None,
     ):
         if not builds:
@@ -127,6 +128,7 @@ class ThreadChoice:
             self.threads = prior
             self._queue = []
             self._calibrating = False
+            self.gap = prior_gap
 
     @property
     def calibrated(self) -> bool:

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..checks import check_vector
 from .model import Robot, spatial_inertia
 from .urdf import from_urdf
 
@@ -57,6 +58,7 @@ def _planar(name, lengths, masses, point_mass, tau_limits, gravity, damping):
 
 
 def _planar_name(base, point_mass, gravity):
+    gravity = check_vector("gravity", gravity, (3,))
     kind = "point-mass" if point_mass else "rod"
     table = "_table" if abs(gravity[0]) + abs(gravity[1]) == 0 else ""
     return f"{base}_{kind}{table}"
