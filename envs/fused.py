@@ -176,44 +176,47 @@ def physics_parallel(q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim, dt, subste
 
 
 @njit(cache=True, nogil=True)
-def reach_arm(b, q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, dims, off, obs, out):
-    """Arm ``b``'s reaching observation fields ``cos q, sin q, qd / qd_lim, tip, target, target - tip`` at the
-    offsets ``off`` and ``out[b] = (reward, distance, reward_dist, reward_ctrl, success)``."""
+def reach_arms(lo, hi, q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, dims, off, obs, out):
+    """Arms ``lo`` to ``hi - 1``: the reaching observation fields ``cos q, sin q, qd / qd_lim, tip, target,
+    target - tip`` at the offsets ``off``, and ``out[b] = (reward, distance, reward_dist, reward_ctrl, success)``
+    (a range a call: a call an arm would cost more than the arm)."""
     n = q.shape[1]
     T = np.empty((4, 4))
-    fk_1(q[b], T)
-    for j in range(n):
-        obs[b, off[0] + j] = math.cos(q[b, j])
-        obs[b, off[1] + j] = math.sin(q[b, j])
-        obs[b, off[2] + j] = qd[b, j] / qd_lim[j]
-    d2 = 0.0
-    for i in range(dims.shape[0]):
-        p = T[dims[i], 3]
-        e = target[b, i] - p
-        d2 += e * e
-        obs[b, off[3] + i] = p
-        obs[b, off[4] + i] = target[b, i]
-        obs[b, off[5] + i] = e
-    a2 = 0.0
-    for j in range(n):
-        a2 += a[b, j] * a[b, j]
-    dist = math.sqrt(d2)
-    out[b, 0] = -weight * dist - ctrl_cost * a2
-    out[b, 1] = dist
-    out[b, 2] = -weight * dist
-    out[b, 3] = -ctrl_cost * a2
-    out[b, 4] = 1.0 if dist < threshold else 0.0
+    for b in range(lo, hi):
+        fk_1(q[b], T)
+        for j in range(n):
+            obs[b, off[0] + j] = math.cos(q[b, j])
+            obs[b, off[1] + j] = math.sin(q[b, j])
+            obs[b, off[2] + j] = qd[b, j] / qd_lim[j]
+        d2 = 0.0
+        for i in range(dims.shape[0]):
+            p = T[dims[i], 3]
+            e = target[b, i] - p
+            d2 += e * e
+            obs[b, off[3] + i] = p
+            obs[b, off[4] + i] = target[b, i]
+            obs[b, off[5] + i] = e
+        a2 = 0.0
+        for j in range(n):
+            a2 += a[b, j] * a[b, j]
+        dist = math.sqrt(d2)
+        out[b, 0] = -weight * dist - ctrl_cost * a2
+        out[b, 1] = dist
+        out[b, 2] = -weight * dist
+        out[b, 3] = -ctrl_cost * a2
+        out[b, 4] = 1.0 if dist < threshold else 0.0
 
 
 @kernel(f"void({_REACH})")
 def reach_serial(q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, dims, off, obs, out):
-    """The reaching task's observations and rewards of every arm (:func:`reach_arm`)."""
-    for b in range(q.shape[0]):
-        reach_arm(b, q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, dims, off, obs, out)
+    """The reaching task's observations and rewards of every arm (:func:`reach_arms`)."""
+    reach_arms(0, q.shape[0], q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, dims, off, obs, out)
 
 
 @kernel(f"void({_REACH})", parallel=True)
 def reach_parallel(q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, dims, off, obs, out):
-    """:func:`reach_serial` across the threads."""
-    for b in numba.prange(q.shape[0]):
-        reach_arm(b, q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, dims, off, obs, out)
+    """:func:`reach_serial` in chunks of :data:`CHUNK` arms across the threads."""
+    B = q.shape[0]
+    for c in numba.prange((B + CHUNK - 1) // CHUNK):
+        reach_arms(c * CHUNK, min(B, (c + 1) * CHUNK), q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, dims,
+                   off, obs, out)  # fmt: skip

@@ -42,6 +42,8 @@ FUSED = Path(__file__).with_name("fused.py")
 #: batches at least this large are split across the CPU's threads
 PARALLEL_MIN_BATCH = 64
 UNSTABLE = "unstable: the integration left the finite numbers; the last finite state is kept"
+#: how many times numba's OpenMP workers spin after a parallel region before they sleep (``GOMP_SPINCOUNT``)
+OPENMP_SPINS = 20_000
 
 
 def resolve_robot(robot, robot_kwargs=None) -> Robot:
@@ -145,10 +147,11 @@ class ArmPhysics:
         else:
             counts = thread_candidates(usable_cpus())
         if max(counts) > 1:
-            # OpenMP workers sleep after a parallel region instead of spinning on a core that the work between
-            # steps (torch's update) needs; an OpenMP runtime reads it when it starts: numba's here (and torch's,
-            # if torch is imported after this); a value the user set is kept
-            os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+            # OpenMP's workers spin only briefly after a parallel region, then sleep, so they do not hold a core
+            # that the work between steps (torch's update) needs; libgomp's default spins 300,000 times, a
+            # passive policy (no spin) cost a batch of 256 arms 60 % of its rate (docs/reliability.md). An OpenMP
+            # runtime reads it when it starts: numba's here (and torch's, if imported after); a user's value is kept
+            os.environ.setdefault("GOMP_SPINCOUNT", str(OPENMP_SPINS))
         builds = {
             k: on_threads(self.fused[f"{kernel}_parallel"], k) if k > 1 else self.fused[f"{kernel}_serial"]
             for k in counts
