@@ -259,3 +259,16 @@ def test_a_full_disk_compiles_in_memory_with_one_warning(tmp_path, size):
     if size == "64k":
         assert out.stderr.count("compiling in memory only") == 1, out.stderr
     assert out.stderr.count("UserWarning") <= 1 and "Traceback" not in out.stderr, out.stderr
+
+
+def test_read_only_arrays_are_taken_as_input():
+    """``Robot.home`` and the robot's other arrays are read-only: every method takes them (a copy is made),
+    one state or a batch, with the numbers of a writeable copy."""
+    r = robots.ur5()
+    m = S.compile_model(r, progress=False)
+    assert not r.home.flags.writeable
+    np.testing.assert_array_equal(m.fk(r.home), m.fk(r.home.copy()))
+    batch = np.tile(r.home, (3, 1))
+    batch.setflags(write=False)
+    np.testing.assert_array_equal(m.mass_matrix(batch), m.mass_matrix(batch.copy()))
+    np.testing.assert_array_equal(m.inverse_dynamics(r.home, r.home, r.home), m.inverse_dynamics(*[r.home.copy()] * 3))

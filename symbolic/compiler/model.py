@@ -322,7 +322,8 @@ class CompiledModel:
                 return out
         except (AttributeError, TypeError):
             pass
-        arrs = [np.ascontiguousarray(a, dtype=np.float64) for a in args]
+        # float64 C arrays the kernels may take (a read-only array, as Robot.home is, is copied)
+        arrs = [np.require(a, np.float64, ("C", "W")) for a in args]
         shape = arrs[0].shape
         if shape == (n,):
             out = np.empty(tail)
