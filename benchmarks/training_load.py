@@ -28,7 +28,7 @@ def _command(out: Path, seed: int, timesteps: int, threads) -> list[str]:
     cmd = [sys.executable, "-c", TRAIN, "train", "--env", ENV_ID, "--algo", "ppo", "--seed", str(seed),
            "--timesteps", str(timesteps), "--out", str(out), "--no-progress"]  # fmt: skip
     if threads is not None:
-        cmd += ["--env-kwarg", f"threads={threads!r}".replace("'", '"')]
+        cmd += ["--env-kwarg", f'threads="{threads}"' if isinstance(threads, str) else f"threads={threads}"]
     return cmd
 
 

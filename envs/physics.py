@@ -29,7 +29,7 @@ import numpy as np
 
 from mr_gym.symbolic import compile_model, robots
 from mr_gym.symbolic.checks import check_count, check_flag
-from mr_gym.symbolic.compiler.cache import write_atomic
+from mr_gym.symbolic.compiler.cache import read_trusted, write_atomic
 from mr_gym.symbolic.jit.threads import ThreadChoice, on_threads, thread_candidates, usable_cpus
 from mr_gym.symbolic.robots import Robot
 
@@ -156,10 +156,14 @@ class ArmPhysics:
             k: on_threads(self.fused[f"{kernel}_parallel"], k) if k > 1 else self.fused[f"{kernel}_serial"]
             for k in counts
         }
-        key = f"{kernel} B={self.num} cpus={max(counts)}"
-        choice = self.thread_choices[name] = ThreadChoice(
-            builds, prior=self._choices_made().get(key), on_choice=lambda k: self._remember(key, k)
-        )
+        if len(builds) > 1:  # a choice to make: start from the one made before
+            key = f"{kernel} B={self.num} cpus={max(counts)}"
+            choice = ThreadChoice(
+                builds, prior=self._choices_made().get(key), on_choice=lambda k: self._remember(key, k)
+            )
+        else:
+            choice = ThreadChoice(builds)
+        self.thread_choices[name] = choice
         self._kernel_of[name] = kernel
         return choice
 
@@ -169,9 +173,10 @@ class ArmPhysics:
     def _choices_made(self) -> dict:
         """The thread choices earlier processes made for these kernels (by kernel, batch size and CPUs), so a
         new process runs the chosen build from its first step."""
+        data = read_trusted(self._choices_file())  # as the cache reads its files: ours, no symbolic link
         try:
-            made = json.loads(self._choices_file().read_text())
-        except (OSError, ValueError):
+            made = json.loads(data) if data is not None else {}
+        except ValueError:
             return {}
         return {k: v for k, v in made.items() if isinstance(v, int)} if isinstance(made, dict) else {}
 
@@ -251,6 +256,10 @@ class ArmPhysics:
     def within_limits(self, q):
         """``q`` with its non-wrapping joints clipped into their limits (for sampled starts and goals)."""
         return np.clip(q, self._clip_low, self._clip_high)
+
+    def outside_limits(self, q) -> bool:
+        """Whether a non-wrapping joint of ``q`` lies outside its limits (a start, a goal or a home refused)."""
+        return bool(np.any((q < self._clip_low) | (q > self._clip_high)))
 
     def restart(self, i) -> None:
         """Arm ``i``'s clock, flags and last action back to zero (its state is the task's to sample)."""

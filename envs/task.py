@@ -69,9 +69,8 @@ class ArmTask:
         if home is None:
             return p.robot.home
         h = check_vector("home", home, (p.n,))
-        lim = p.q_limits
-        if np.any(~p.wrap & ((h < lim[:, 0]) | (h > lim[:, 1]))):
-            raise ValueError(f"home = {h.tolist()} leaves the joint limits {lim.tolist()}")
+        if p.outside_limits(h):
+            raise ValueError(f"home = {h.tolist()} leaves the joint limits {p.q_limits.tolist()}")
         return h
 
     # ----- options
@@ -89,18 +88,9 @@ class ArmTask:
         out = {}
         for key, value in options.items():
             kind = self.reset_options[key]
-            shape = (len(self.dims),) if kind == "point" else (p.n,)
-            try:
-                a = np.array(value, dtype=np.float64)
-            except (TypeError, ValueError):
-                raise ValueError(f"options[{key!r}] must be numbers of shape {shape}; got {value!r}") from None
-            if a.shape != shape:
-                raise ValueError(f"options[{key!r}] must have shape {shape}; got {a.shape}")
-            if not np.all(np.isfinite(a)):
-                raise ValueError(f"options[{key!r}] contains NaN or infinite entries: {a.tolist()}")
-            lim = p.q_limits
-            if kind == "joints" and np.any(~p.wrap & ((a < lim[:, 0]) | (a > lim[:, 1]))):
-                raise ValueError(f"options[{key!r}] = {a.tolist()} leaves the joint limits {lim.tolist()}")
+            a = check_vector(f"options[{key!r}]", value, (len(self.dims),) if kind == "point" else (p.n,))
+            if kind == "joints" and p.outside_limits(a):
+                raise ValueError(f"options[{key!r}] = {a.tolist()} leaves the joint limits {p.q_limits.tolist()}")
             if kind == "speeds" and np.any(np.abs(a) > p.qd_limits):
                 raise ValueError(f"options[{key!r}] = {a.tolist()} exceeds the speed limits {p.qd_limits.tolist()}")
             if kind == "point" and np.linalg.norm(a) > self.reach:

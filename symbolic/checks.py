@@ -50,12 +50,13 @@ def check_flag(name: str, value) -> bool:
 def check_vector(name: str, value, shape: tuple) -> np.ndarray:
     """``value`` as a float array of ``shape`` whose entries are finite real numbers no larger than
     :data:`LARGEST` in size; anything else (a scalar where a vector is due, a string, NaN) names the argument."""
+    shape = tuple(shape)
     try:
         a = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be real numbers of shape {shape}; got {value!r}") from None
-    if a.shape != tuple(shape):
-        raise ValueError(f"{name} must have shape {tuple(shape)}; got {a.shape} ({value!r})")
+        raise ValueError(f"{name} must be numbers of shape {shape}; got {value!r}") from None
+    if a.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}; got {a.shape} ({value!r})")
     if not np.all(np.isfinite(a)) or np.abs(a).max(initial=0.0) > LARGEST:
-        raise ValueError(f"{name} must be finite, each entry at most {LARGEST:g} in size; got {a.tolist()}")
+        raise ValueError(f"{name} contains NaN or infinite entries, or one beyond {LARGEST:g}: {a.tolist()}")
     return a

@@ -267,10 +267,10 @@ def test_bad_actions_raise(action, match):
         ({"integrator": "leapfrog"}, "integrator must be"),
         ({"dt": -0.1}, "dt must be positive"),
         ({"render_mode": "ascii"}, "render_mode must be"),
-        ({"home": [float("nan"), 0.0]}, "home must be finite"),
-        ({"home": [1e308, 0.0]}, "home must be finite"),
+        ({"home": [float("nan"), 0.0]}, "home contains NaN or infinite"),
+        ({"home": [1e308, 0.0]}, "home contains NaN or infinite entries, or one beyond 1e"),
         ({"home": [0.0]}, r"home must have shape \(2,\)"),
-        ({"home": "up"}, "home must be real numbers"),
+        ({"home": "up"}, "home must be numbers"),
         ({"robot_kwargs": {"gravity": 1}}, r"gravity must have shape \(3,\)"),
     ],
 )

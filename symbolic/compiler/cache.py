@@ -57,7 +57,6 @@ __all__ = [
     "read_trusted",
     "record_numba_cache",
     "untrusted_dir",
-    "untrusted_file",
     "writable_dir",
     "write_atomic",
 ]
@@ -117,20 +116,6 @@ def _mode_problem(path, st, what: str) -> str | None:
     return None
 
 
-def untrusted_file(path: Path) -> str | None:
-    """Why the file at ``path`` may not be read as ours, or ``None``: it must be a regular file (not a symbolic
-    link), owned by this user or root, writable by no one else. A missing file is ``"missing"``."""
-    try:
-        st = os.lstat(path)
-    except OSError:
-        return "missing"
-    if stat.S_ISLNK(st.st_mode):
-        return f"{path} is a symbolic link"
-    if not stat.S_ISREG(st.st_mode):
-        return f"{path} is not a regular file"
-    return _mode_problem(path, st, "file")
-
-
 def untrusted_dir(directory: Path) -> str | None:
     """Why the folder ``directory`` may not hold code we run, or ``None`` (see the module docstring): it and
     each folder above it (symbolic links resolved; a link on the way must be this user's or root's) owned by
@@ -159,8 +144,8 @@ def untrusted_dir(directory: Path) -> str | None:
 
 
 def read_trusted(path: Path) -> bytes | None:
-    """The bytes of ``path`` if it is a file we may trust (:func:`untrusted_file`), read from one descriptor
-    opened without following a symbolic link and checked after opening; else ``None``."""
+    """The bytes of ``path`` if it is a file we may trust: a regular file (opened without following a symbolic
+    link, checked on the open descriptor) owned by this user or root and writable by no one else; else ``None``."""
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_CLOEXEC)
     except OSError:
@@ -406,8 +391,8 @@ def in_memory(text: str) -> str:
 
 def import_generated(path: Path, text: str | None = None):
     """Import the generated module at ``path`` under a name of its own (numba's cache re-imports it by name),
-    executing the very text :func:`checked_source` read and checked (never the file read a second time); or,
-    given ``text``, that text (a module kept in memory only: :func:`in_memory`)."""
+    executing the very text :func:`checked_source` read and checked (never the file read a second time): read
+    here, or given as ``text`` by a caller that read it (or that keeps the module in memory: :func:`in_memory`)."""
     text = checked_source(path) if text is None else text
     if text is None:
         raise ImportError(f"mr-gym: {path} is not a module this cache wrote (a missing, damaged or untrusted file)")

@@ -97,25 +97,30 @@ def _build(path: Path, generate, progress, what: str):
 _WARNED: set = set()
 
 
-def _usable(path: Path) -> bool:
-    return checked_source(path) is not None and not damaged_numba_files(path)
+def _usable(path: Path) -> str | None:
+    """The module's checked text (:func:`~mr_gym.symbolic.compiler.cache.checked_source`) if it and numba's files
+    beside it may be used, else ``None``: read once, then executed (:func:`import_generated` with the text)."""
+    text = checked_source(path)
+    return text if text is not None and not damaged_numba_files(path) else None
 
 
 def _load_or_build(path: Path, generate, progress, what: str):
     """The generated module at ``path`` (written from ``generate()`` if missing or damaged) and where it is: in
     a private cache (:func:`~mr_gym.symbolic.compiler.cache.private_cache_dir`) if ``path``'s folder may not be
     trusted (:func:`~mr_gym.symbolic.compiler.cache.cache_problem`) or written."""
-    if _MEMORY_ONLY in _WARNED and not _usable(path):  # the disk was full before: in memory, no second warning
-        return import_generated(path, in_memory(generate())), path
     problem = cache_problem(path.parent)
-    if problem is None and _usable(path):
-        return import_generated(path), path  # warm: no lock, nothing written (a read-only cache works)
+    text = _usable(path) if problem is None else None
+    if text is not None:
+        return import_generated(path, text), path  # warm: no lock, nothing written (a read-only cache works)
+    if _MEMORY_ONLY in _WARNED:  # the disk was full before: in memory, no second warning
+        return import_generated(path, in_memory(generate())), path
     if problem is None:
         problem = writable_dir(path.parent)
     if problem is not None:  # another user's or a shared folder, a file, read-only without this robot, a full disk
         fallback = private_cache_dir()
         there = fallback / path.name
-        again = None if _usable(there) else writable_dir(fallback)
+        text = _usable(there)
+        again = None if text is not None else writable_dir(fallback)
         if again is not None:  # one warning says both
             _warn_memory_only(f"{path.parent}: {problem}; {fallback}: {again}")
             return import_generated(there, in_memory(generate())), there
@@ -127,8 +132,8 @@ def _load_or_build(path: Path, generate, progress, what: str):
                 stacklevel=3,
             )
         path = there
-        if _usable(path):
-            return import_generated(path), path
+        if text is not None:
+            return import_generated(path, text), path
     try:
         return _build(path, generate, progress, what)
     except OSError as e:  # the disk filled up while the module was written
