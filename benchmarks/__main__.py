@@ -22,6 +22,7 @@ from . import (
     scaling,
     training_load,
     training_results,
+    urdf_arms,
     vector_threads,
     warm_start,
 )
@@ -51,6 +52,7 @@ def main(argv=None):
     threads_text, threads = vector_threads.run()
     warm_text, warm = warm_start.run()
     base = baselines.results(envs.ENV_IDS, args.episodes)
+    arms_text, arms = urdf_arms.run(args.episodes)
     ik_text, iks = ik.run(args.ik_targets)
     scale_text, scale = scaling.run()
     load_text, load = training_load.run()
@@ -63,10 +65,11 @@ def main(argv=None):
         "warm_start": warm_text,
         "baselines": "Final error: the tip's distance to the target (m) or the largest joint tracking error (rad) "
         "at the last step.\n\n" + baselines.table(base),
+        "urdf_arms": arms_text,
         "ik": ik_text,
         "scaling": scale_text,
         "training_load": load_text,
-        "targets": results.targets(dyn, env, base, iks, scale, threads, warm, load),
+        "targets": results.targets(dyn, env, base, iks, scale, threads, warm, load, arms),
     }
     blocks = {k: results.block(k, v) for k, v in blocks.items()}
     parts = [
@@ -87,6 +90,8 @@ def main(argv=None):
         blocks["warm_start"],
         "## Model-based baselines (`python -m mr_gym.envs.baselines`)",
         blocks["baselines"],
+        "### Every arm of example-robot-data's arm set (`python -m benchmarks.urdf_arms`)",
+        blocks["urdf_arms"],
         "## Inverse kinematics (`python -m benchmarks.ik`)",
         blocks["ik"],
         "## Scaling with the arm (`python -m benchmarks.scaling`)",

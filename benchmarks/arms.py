@@ -32,14 +32,9 @@ def chain(n: int = 10) -> robots.Robot:
 
 def xarm7() -> robots.Robot:
     """The xArm7 from the URDF that the ``example-robot-data`` wheel ships (its ``rpy="1.5708"`` are data)."""
-    import importlib.metadata
+    from .urdf_arms import ARM_SET, urdf_path
 
-    try:
-        files = importlib.metadata.files("example-robot-data") or []
-    except importlib.metadata.PackageNotFoundError as e:
-        raise ImportError("the xArm7 row needs the example-robot-data wheel (the bench extra)") from e
-    path = next(f.locate() for f in files if str(f).endswith("xarm_description/urdf/xarm7.urdf"))
-    return robots.from_urdf(path, tip_link="link7", home=np.zeros(7))
+    return robots.from_urdf(urdf_path(ARM_SET["xarm7"][0]), tip_link="link7", home=np.zeros(7))
 
 
 ARMS = {

@@ -22,7 +22,15 @@ def block(name: str, text: str) -> str:
 
 
 def targets(
-    dyn: dict, env: dict, base: list[dict], iks: dict, scale: dict, threads: dict, warm: dict, load: dict | None = None
+    dyn: dict,
+    env: dict,
+    base: list[dict],
+    iks: dict,
+    scale: dict,
+    threads: dict,
+    warm: dict,
+    load: dict | None = None,
+    arms: list[dict] | None = None,
 ) -> str:
     """Each target beside what this run measured."""
     fd = dyn["forward dynamics"]
@@ -52,6 +60,10 @@ def targets(
         ),
         ("model-based baselines, worst env", ">= 99 %", 100 * worst, "{:.0f} %"),
     ]
+    if arms:
+        weakest = min(arms, key=lambda r: r["success_rate"])
+        rows.append((f"model-based reaching, example-robot-data arms, worst (`{weakest['arm']}`)", ">= 95 %",
+                     100 * weakest["success_rate"], "{:.0f} %"))  # fmt: skip
     # the env's thread choice against one thread, in every condition and batch (the worst of them)
     worst_choice = min(r["auto"] / r["one"] for r in threads.values())
     rows.append(("vector envs, own thread choice vs one thread, worst case", ">= 0.8x", worst_choice, "{:.2f}x"))

@@ -1,9 +1,12 @@
 """Model-based controllers that solve the tasks without learning, and an evaluation loop.
 
-- :class:`ResolvedRateReacher`: resolved-rate control (Modern Robotics ch 11):
-  the tip's desired velocity ``v = K_p (target - tip)`` mapped to joint speeds by
-  the damped pseudo-inverse of the tip Jacobian, then (torque control) tracked
-  by computed torque ``tau = M(q) K_v (qd_des - qd) + h(q, qd) + b qd`` (the compiled inverse dynamics).
+- :class:`ResolvedRateReacher`: at each episode's start, a joint goal ``q*`` whose tip is the target, solved by
+  damped Newton-Raphson on the tip position within the joint limits (ch 6.2, with restarts); then joint speeds
+  ``qd_des = K_p (q* - q)``, or, where no goal was found, resolved-rate control (ch 11): the tip's desired
+  velocity ``v = K_p (target - tip)`` mapped to joint speeds by the damped pseudo-inverse of the tip Jacobian.
+  Torque control tracks ``qd_des`` by computed torque ``tau = M(q) K_v (qd_des - qd) + h(q, qd) + b qd`` (the
+  compiled inverse dynamics). The goal in joint space is what makes it reach from a singular start (a
+  stretched arm, whose tip Jacobian has lost rank) or one at a joint stop, where resolved rate stalls.
 - :class:`ComputedTorqueTracker`: ``tau = M(q)(qdd_d + K_p e + K_i int e + K_d e_dot) + h(q, qd) + b qd``
   (ch 11, eq 11.35), ``h = c + g`` from the compiled model.
 - :class:`RandomPolicy`: uniform actions, the floor any learner must beat.
@@ -36,23 +39,96 @@ def _to_action(physics, tau):
 
 
 class ResolvedRateReacher:
-    """Resolved-rate reaching for :class:`mr_gym.envs.ReachEnv` / :class:`mr_gym.envs.GoalReachEnv` (either control mode)."""
+    """Reaching for :class:`mr_gym.envs.ReachEnv` / :class:`mr_gym.envs.GoalReachEnv` (either control mode): a
+    joint goal by position IK, tracked in joint space, with resolved rate where no goal was found (module doc)."""
 
-    def __init__(self, env, kp: float = 4.0, kv: float = 25.0, damping: float = 1e-3):
+    def __init__(self, env, kp: float = 4.0, kv: float = 25.0, damping: float = 1e-3, seed: int = 0):
         self.task = env.unwrapped.task
         self.kp, self.kv, self.lam = kp, kv, damping
+        self.rng = np.random.default_rng(seed)
+        self.goal = None  # the joint goal of this episode (None: resolved rate)
+        self._planned_for = None  # (target, time) the goal was solved for
+
+    def _tip_jacobian(self, q):
+        """The tip position and its Jacobian ``dp/dq`` (rows ``task.dims``)."""
+        t = self.task.physics
+        p = t.model.fk(q)[:3, 3]
+        Js = t.model.jacobian_space(q)
+        # the tip's velocity from the space twist (omega_s, v_s) = J_s qd: p_dot = v_s + omega_s x p (ch 5)
+        return p[self.task.dims], (Js[3:] - vec_to_so3(p) @ Js[:3])[self.task.dims]  # v_s - [p] omega_s
+
+    @staticmethod
+    def _step(Jp, v, lam):
+        """The damped least-squares joint step ``Jp^T (Jp Jp^T + lam I)^-1 v`` for the tip velocity (or
+        displacement) ``v``."""
+        return Jp.T @ np.linalg.solve(Jp @ Jp.T + lam * np.eye(len(v)), v)
+
+    def _travel(self, q0, q):
+        """``q - q0`` (wrapping joints the short way round) and the time it takes at 80 % of the speed limits."""
+        t = self.task.physics
+        dq = q - q0
+        dq[t.robot.wraps] = np.mod(dq[t.robot.wraps] + np.pi, 2 * np.pi) - np.pi
+        return dq, float(np.max(np.abs(dq) / (0.8 * t.qd_limits)))
+
+    def _solve(self, q, target, tol, iterations):
+        """Damped Newton-Raphson on the tip position from ``q`` (ch 6.2), each step clipped into the joint limits:
+        the joint vector, or ``None`` where it stalls first."""
+        t = self.task.physics
+        lam = self.lam
+        tip, Jp = self._tip_jacobian(q)
+        err = float(np.linalg.norm(target - tip))
+        for _ in range(iterations):
+            if err < tol:
+                return q
+            trial = t.within_limits(q + self._step(Jp, target - tip, lam))
+            trial_tip, trial_J = self._tip_jacobian(trial)
+            trial_err = float(np.linalg.norm(target - trial_tip))
+            if trial_err < err:  # accept; trust the linear model more
+                q, tip, Jp, err, lam = trial, trial_tip, trial_J, trial_err, max(lam / 3, 1e-9)
+            else:  # reject; damp harder, and give up past a gradient step's damping
+                lam *= 10
+                if lam > 1e3:
+                    return None
+        return q if err < tol else None
+
+    def plan(self, q0, target, tol: float = 1e-6, restarts: int = 24, iterations: int = 100, quick: float = 1.0):
+        """The joint vector within the limits whose tip is at ``target`` (within ``tol``) that is quickest to
+        reach from ``q0``, or ``None``.
+
+        :meth:`_solve` from ``q0``, then from random configurations, ever farther from ``q0`` (uniform within
+        ``q0 +- 0.25 2^k`` rad, clipped into the limits), until a solution is reached in ``quick`` seconds at 80 %
+        of the speed limits or ``restarts`` are spent: an arm has many solutions, and the nearest is the one an
+        episode has time for."""
+        t = self.task.physics
+        q0 = t.within_limits(np.asarray(q0, float))
+        best, best_time = None, np.inf
+        for k in range(restarts + 1):
+            start = q0 if k == 0 else t.within_limits(q0 + 0.25 * 2 ** (k % 5) * (2 * self.rng.random(len(q0)) - 1))
+            q = self._solve(start, target, tol, iterations)
+            if q is not None:
+                time = self._travel(q0, q)[1]
+                if time < best_time:
+                    best, best_time = q, time
+                if best_time <= quick:
+                    break
+        return best
 
     def __call__(self, obs=None):
         task, t = self.task, self.task.physics
         q, qd = t.q[0], t.qd[0]
-        T = t.model.fk(q)
-        Js = t.model.jacobian_space(q)
-        p = T[:3, 3]
-        # the tip's velocity from the space twist (omega_s, v_s) = J_s qd: p_dot = v_s + omega_s x p (ch 5)
-        Jp = (Js[3:] - vec_to_so3(p) @ Js[:3])[task.dims]  # v_s - [p] omega_s
-        err = task.target[0] - T[task.dims, 3]
-        v = self.kp * err
-        qd_des = Jp.T @ np.linalg.solve(Jp @ Jp.T + self.lam * np.eye(len(task.dims)), v)
+        target = task.target[0]
+        if (
+            self._planned_for is None
+            or t.t[0] <= self._planned_for[1]
+            or not np.array_equal(target, self._planned_for[0])
+        ):  # a new episode (or a new target): solve for its joint goal
+            self.goal = self.plan(q, target)
+        self._planned_for = (target.copy(), t.t[0])
+        if self.goal is not None:
+            qd_des = self.kp * self._travel(q, self.goal)[0]
+        else:
+            tip, Jp = self._tip_jacobian(q)
+            qd_des = self._step(Jp, self.kp * (target - tip), self.lam)
         scale = np.max(np.abs(qd_des) / (0.8 * t.qd_limits))
         if scale > 1:
             qd_des = qd_des / scale

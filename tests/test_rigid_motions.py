@@ -57,8 +57,9 @@ def test_se3_exp_log_match_library(V):
     np.testing.assert_allclose(S.vec_to_se3(V), mr.VecTose3(V))
     np.testing.assert_allclose(S.se3_to_vec(S.vec_to_se3(V)), V)
     np.testing.assert_allclose(S.ad(V), mr.ad(V))
-    # The library counts |omega| < 1e-6 as zero (a translation); we keep the rotation there.
-    if np.linalg.norm(V[:3]) > 1e-6 or (np.linalg.norm(V[:3]) == 0 and np.linalg.norm(V[3:]) > 0):
+    # The library counts |omega| < 1e-6 as zero (a translation); we keep the rotation there. (omega exactly zero is
+    # tested entry by entry: np.linalg.norm of (0, 0, 1.5e-266) underflows to 0, and that omega is a rotation.)
+    if np.linalg.norm(V[:3]) > 1e-6 or (not np.any(V[:3]) and np.linalg.norm(V[3:]) > 0):
         Sx, th = S.axis_ang6(V)
         Sr, thr = mr.AxisAng6(V)
         np.testing.assert_allclose(Sx, Sr)

@@ -8,6 +8,7 @@ import pinocchio as pin
 import pytest
 
 import mr_gym.symbolic as S
+from benchmarks.urdf_arms import ARM_SET, urdf_path
 from mr_gym.envs import baselines
 from mr_gym.symbolic import compile_model, robots
 from mr_gym.symbolic.robots import DESCRIPTIONS
@@ -88,18 +89,17 @@ CASES = {
 }
 
 
-def _xarm7_path():
-    import importlib.metadata
-
+def _example_robot_data(relative):
+    """A URDF of the example-robot-data wheel (``None`` without it)."""
     try:
-        files = importlib.metadata.files("example-robot-data") or []
-    except importlib.metadata.PackageNotFoundError:
+        return urdf_path(relative)
+    except ImportError:
         return None
-    return next((str(f.locate()) for f in files if str(f).endswith("xarm_description/urdf/xarm7.urdf")), None)
 
 
-if _xarm7_path():  # rpy="1.5708" (not pi/2) leaves 3.7e-6 entries: data, kept; the model still matches pinocchio
-    CASES["xarm7"] = (lambda: robots.from_urdf(_xarm7_path(), tip_link="link7"), _xarm7_path(), (), "link7")
+_XARM7 = _example_robot_data(ARM_SET["xarm7"][0])
+if _XARM7:  # rpy="1.5708" (not pi/2) leaves 3.7e-6 entries: data, kept; the model still matches pinocchio
+    CASES["xarm7"] = (lambda: robots.from_urdf(_XARM7, tip_link="link7"), _XARM7, (), "link7")
 
 
 def _rel(a, b):
@@ -244,6 +244,49 @@ def test_envs_for_any_arm(tmp_path):
     assert res["success_rate"] == 1.0
     with pytest.raises(ValueError, match="no URDF file"):
         __import__("gymnasium").make("mr/Reach-v0", robot=str(tmp_path / "missing.urdf"))
+
+
+# The arms the resolved-rate baseline failed on: Kinova's mid-range home is exactly singular (the arm stretched
+# straight up, manipulability 1e-25: resolved rate cannot leave it), TALOS's arm hangs from its shoulder with its
+# home at two joint stops, and half its old targets (above the shoulder) needed more torque than its motors have.
+HARD_ARMS = ["kinova", "talos_arm"]
+
+
+@pytest.mark.parametrize("name", HARD_ARMS)
+def test_the_baseline_reaches_on_hard_urdf_arms(name):
+    path = _example_robot_data(ARM_SET[name][0])
+    if path is None:
+        pytest.skip("needs the example-robot-data wheel")
+    kwargs = {"robot": path, "robot_kwargs": {"tip_link": ARM_SET[name][1]}}
+    res = baselines.evaluate("mr/Reach-v0", baselines.baseline_for, episodes=20, seed=100, **kwargs)
+    assert res["success_rate"] >= 0.95, res
+    # every target is one the arm's motors can hold still, and the hanging arm has no floor below its shoulder
+    env = __import__("gymnasium").make("mr/Reach-v0", **kwargs)
+    task = env.unwrapped.task
+    p = task.physics
+    ctrl = baselines.ResolvedRateReacher(env)
+    for seed in range(10):
+        env.reset(seed=seed)
+        goal = ctrl.plan(p.q[0], task.target[0])
+        assert goal is not None and not p.outside_limits(goal)
+        assert np.linalg.norm(p.model.fk(goal)[:3, 3] - task.target[0]) < 1e-6
+        assert np.all(np.abs(p.model.gravity_forces(goal)) <= p.tau_limits)  # and the goal it picks can be held
+    assert (task._floor is None) == (name == "talos_arm")
+
+
+def test_plan_leaves_a_singular_start():
+    """From the stretched, singular home (where the tip Jacobian has lost rank), the joint goal is still found."""
+    path = _example_robot_data(ARM_SET["kinova"][0])
+    if path is None:
+        pytest.skip("needs the example-robot-data wheel")
+    env = __import__("gymnasium").make("mr/Reach-v0", robot=path, robot_kwargs={"tip_link": "j2s6s200_end_effector"})
+    task = env.unwrapped.task
+    p = task.physics
+    env.reset(seed=0, options={"q": task.home})
+    Js = p.model.jacobian_space(task.home)
+    assert np.linalg.matrix_rank(Js, tol=1e-9) < 6  # the start is singular
+    goal = baselines.ResolvedRateReacher(env).plan(task.home, task.target[0])
+    assert goal is not None and np.linalg.norm(p.model.fk(goal)[:3, 3] - task.target[0]) < 1e-6
 
 
 def test_the_cli_takes_a_urdf_robot(tmp_path):

@@ -48,6 +48,8 @@ class ReachTask(ArmTask):
         self.dims = [0, 1] if r.planar else [0, 1, 2]
         self._dims = np.array(self.dims, dtype=np.int64)
         self.home = self.checked_home(home)
+        at_home = p.model.fk(np.zeros(r.n) if self.home is None else self.home)[2, 3]
+        self._floor = 0.05 if not r.planar and at_home > 0 else None  # see _good_target
         self.target = np.zeros((p.num, len(self.dims)))
         n, k = p.n, len(self.dims)
         self.layout = ObsLayout([("cos_q", n), ("sin_q", n), ("qd", n), ("tip", k), ("target", k), ("error", k)])
@@ -65,20 +67,32 @@ class ReachTask(ArmTask):
     def _space(self):
         return self.layout.box(self._bounds())
 
-    def _good_target(self, p):
-        """Keep targets away from the base (a singular, folded arm) and, for the UR5, above the floor."""
+    #: a target's configuration must hold still against gravity with this fraction of the torque limits or less
+    HOLD_FRACTION = 0.8
+
+    def _good_target(self, q, tip):
+        """Keep targets away from the base axis (a singular, folded arm), above the floor (an arm whose tip at
+        home is above its base stands on one: 5 cm or more; an arm hanging from its base, as a humanoid's does,
+        has none) and, under torque control without gravity compensation, where the arm can hold still: the
+        gravity torques of the target's configuration ``q`` within :attr:`HOLD_FRACTION` of the limits (a
+        target the motors cannot hold is no target)."""
         R = self.reach
-        rho = np.linalg.norm(p[:2])
-        if self.physics.robot.planar:
+        rho = np.linalg.norm(tip[:2])
+        p = self.physics
+        if p.robot.planar:
             return 0.2 * R <= rho <= 0.95 * R
-        return rho >= 0.2 and p[2] >= 0.05
+        if rho < 0.2 or (self._floor is not None and tip[2] < self._floor):
+            return False
+        if p.control == "torque" and not p.gravity_compensation:
+            return bool(np.all(np.abs(p.model.gravity_forces(q)) <= self.HOLD_FRACTION * p.tau_limits))
+        return True
 
     def sample(self, i, rng, options):
         p = self.physics
         for _ in range(1000):
             qt = sample_around_home(p, self.home, rng, 1.2)
             tip = p.model.fk(qt)[:3, 3]
-            if self._good_target(tip):
+            if self._good_target(qt, tip):
                 break
         p.q[i] = sample_around_home(p, self.home, rng, 0.3)
         p.qd[i] = 0.0
@@ -152,7 +166,10 @@ _DOC_COMMON = """
     within their limits, at rest. Arms with one (the UR5: elbow up, ``Robot.home``;
     or the ``home=`` argument): ``home`` plus uniform noise of +-0.3 rad. The target is the tip of a
     random configuration (planar: 20-95 % of the reach; UR5: 0.2 m or more
-    from the base axis and 5 cm or more above the floor), so it is reachable.
+    from the base axis and 5 cm or more above the floor, the floor only for arms
+    whose tip at home is above their base), so it is reachable; under torque
+    control without gravity compensation its configuration is one the motors can
+    hold still (gravity torques within 80 % of the limits).
     ``reset(options={"target": xyz, "q": ..., "qd": ...})`` fixes any of them.
 
     ## Episode End
