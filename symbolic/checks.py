@@ -1,5 +1,7 @@
 """Argument checks shared by the numeric functions and the environments: a bad value is a ``ValueError``
-that names the argument, never a silent wrong number (a NaN tolerance, a negative count, ``"False"`` as true)."""
+that names the argument, never a silent wrong number (a NaN tolerance, a negative count, ``"False"`` as true);
+and whether a SymPy expression is identically zero (:func:`expands_to_zero`, :func:`decide_zero`), for the symbolic
+robots' checks and the derivation's identities."""
 
 from __future__ import annotations
 
@@ -7,7 +9,7 @@ import math
 
 import numpy as np
 
-__all__ = ["LARGEST", "check_count", "check_flag", "check_number", "check_vector"]
+__all__ = ["LARGEST", "check_count", "check_flag", "check_number", "check_vector", "decide_zero", "expands_to_zero"]
 
 
 #: the largest weight, cost or time an argument may take: the rewards and clocks built from them stay finite
@@ -60,3 +62,36 @@ def check_vector(name: str, value, shape: tuple) -> np.ndarray:
     if not np.all(np.isfinite(a)) or np.abs(a).max(initial=0.0) > LARGEST:
         raise ValueError(f"{name} contains NaN or infinite entries, or one beyond {LARGEST:g}: {a.tolist()}")
     return a
+
+
+def expands_to_zero(expr, tol: float = 1e-10) -> bool:
+    """Whether a SymPy expression, polynomial in its symbols and in ``sin``/``cos`` of them, is identically zero:
+    ``sin``/``cos`` rewritten as exponentials and expanded leave a sum of distinct monomials, zero exactly when
+    every coefficient is (below ``tol``: floats such as ``g = 9.81`` are inexact)."""
+    import sympy as sp
+
+    e = sp.expand(sp.expand(sp.sympify(expr)).rewrite(sp.exp))
+    return e == 0 or max(abs(complex(c)) for c in e.as_coefficients_dict().values()) <= tol
+
+
+def decide_zero(expr, tol: float = 1e-10):
+    """``True`` if the SymPy expression is identically zero (:func:`expands_to_zero`), ``False`` if it is not
+    (a nonzero number, or nonzero at sample values of its symbols that keep their signs: ``positive=True``
+    symbols positive, ``negative=True`` negative), ``None`` where neither is shown."""
+    import sympy as sp
+
+    expr = sp.sympify(expr)
+    if expands_to_zero(expr, tol):
+        return True
+    if not expr.free_symbols:
+        return False
+    rng = np.random.default_rng(0)
+    values = {
+        s: sp.Float((-1 if s.is_negative or s.is_nonpositive else 1) * rng.uniform(0.5, 1.5))
+        for s in sorted(expr.free_symbols, key=str)
+    }
+    try:
+        value = complex(expr.xreplace(values).evalf())
+    except (TypeError, ValueError):
+        return None
+    return False if abs(value) > 1e-8 else None

@@ -15,6 +15,10 @@ Two independent routes to the same joint torques:
 
 ``derive`` works in SymEngine (:class:`SymEngineFace`, much faster than SymPy on
 large expression trees) and hands out SymPy matrices (:class:`Derivation`).
+
+A robot may hold SymPy symbols (its lengths, masses, gravity: :class:`~mr_gym.symbolic.robots.Robot`), and
+``derive(robot, parameters="inertial")`` writes the model in each link's ten inertial parameters
+(:mod:`~mr_gym.symbolic.parameters`), with the regressor ``Y = d tau / d pi`` (``tau = Y pi``, ch 8.2.1).
 """
 
 from __future__ import annotations
@@ -24,8 +28,10 @@ from functools import cached_property
 import numpy as np
 import symengine as se
 
-from ._backend import SYMENGINE, backend_of
+from ._backend import SYMENGINE, backend_of, is_symbolic
+from .checks import expands_to_zero
 from .kinematics import fkin_space, jacobian_space
+from .parameters import PARAMETER_NAMES, parameter_symbols, spatial_inertia_from_parameters
 from .rigid_motions import ad, adjoint, matrix_exp6, trans_inv, transform_twist, vec_to_se3
 from .robots import Robot
 
@@ -167,17 +173,29 @@ def identically_zero(expr, tol: float = 1e-10) -> bool:
     import sympy as sp
 
     expr = _to_sympy(expr)
-    for e in list(expr) if isinstance(expr, sp.MatrixBase) else [expr]:
-        e = sp.expand(sp.expand(e).rewrite(sp.exp))
-        if e != 0 and max(abs(complex(c)) for c in e.as_coefficients_dict().values()) > tol:
-            return False
-    return True
+    return all(expands_to_zero(e, tol) for e in (list(expr) if isinstance(expr, sp.MatrixBase) else [expr]))
 
 
 def _to_sympy(x):
     import sympy as sp
 
     return sp.Matrix(x) if isinstance(x, se.DenseMatrix) else sp.sympify(x)
+
+
+def _sympy_column(entries):
+    import sympy as sp
+
+    return sp.Matrix(entries)
+
+
+def _to_symengine(x):
+    """A number (exact where a small fraction, :meth:`~mr_gym.symbolic._backend._Symbolic.exact`) or a SymPy
+    or SymEngine expression, as SymEngine."""
+    return se.sympify(x) if is_symbolic(x) else SYMENGINE.exact(float(x))
+
+
+#: what ``derive``'s ``parameters`` may be
+PARAMETERS = (None, "inertial")
 
 
 class SymEngineFace:
@@ -187,16 +205,30 @@ class SymEngineFace:
     ``q``, ``qd``, ``qdd`` (symbol columns ``theta_i``, ``thetadot_i``, ``thetaddot_i``), ``T``, ``Js``, ``Jb``,
     ``M`` (matrices), ``dM`` and ``Gamma`` (nested lists), ``g``, ``U``, ``K``, ``C``, ``c`` (Lagrangian),
     ``tau_newton_euler``, ``c_newton_euler``, ``bias_newton_euler`` (recursive Newton-Euler), ``link_frames``,
-    ``link_jacobians``, ``euler_lagrange``.
+    ``link_jacobians``, ``euler_lagrange``, ``regressor`` (``Y = d tau / d pi``).
+
+    ``parameters="inertial"``: each link's ``G_i`` is :func:`~mr_gym.symbolic.parameters.spatial_inertia_from_parameters`
+    of its ten symbols, ``parameters`` the ``10 n`` column of them (:func:`~mr_gym.symbolic.parameters.parameter_symbols`,
+    pinocchio's order); ``None``: the robot's ``Glist``, and ``parameters`` is ``None``. ``Glist``: the
+    inertias used, SymEngine matrices.
     """
 
-    def __init__(self, robot: Robot, progress: bool = False):
+    def __init__(self, robot: Robot, progress: bool = False, parameters: str | None = None):
+        if parameters not in PARAMETERS:
+            raise ValueError(f"parameters must be one of {PARAMETERS}; got {parameters!r}")
         self.robot = robot
         self.n = n = robot.n
         self.progress = progress
         self.q = se.Matrix([se.Symbol(f"theta_{i + 1}") for i in range(n)])
         self.qd = se.Matrix([se.Symbol(f"thetadot_{i + 1}") for i in range(n)])
         self.qdd = se.Matrix([se.Symbol(f"thetaddot_{i + 1}") for i in range(n)])
+        if parameters == "inertial":
+            pi = parameter_symbols(n, "symengine")
+            self.parameters = se.Matrix(pi)
+            self.Glist = [spatial_inertia_from_parameters(pi[10 * i : 10 * i + 10]) for i in range(n)]
+        else:
+            self.parameters = None
+            self.Glist = [SYMENGINE.mat(G, (6, 6), f"Glist[{i}]") for i, G in enumerate(robot.Glist)]
 
     def _step(self, what):
         if self.progress:
@@ -265,20 +297,24 @@ class SymEngineFace:
         self._step("mass matrix M(q) = sum J_i^T G_i J_i")
         n = self.n
         Mm = se.zeros(n, n)
-        for Ji, G in zip(self.link_jacobians, self.robot.Glist, strict=True):
-            GJ = SYMENGINE.mat(G, (6, 6), "G") * Ji
-            Mm = Mm + Ji.T * GJ
+        for Ji, G in zip(self.link_jacobians, self.Glist, strict=True):
+            Mm = Mm + Ji.T * (G * Ji)
         # exact symmetry: the upper triangle, mirrored. Not expanded: without trigonometric
         # simplification an expansion only grows the expressions (sin^4 cos^4 ... for the 2R arm).
         return _matrix(n, n, lambda i, j: Mm[min(i, j), max(i, j)])
 
     @cached_property
     def U(self):
-        """Potential energy ``U(q) = -sum_i m_i g . p_i(q)`` of the links' centres of mass."""
-        g = self.robot.gravity
+        """Potential energy ``U(q) = -sum_i g . (m_i p_i(q) + R_i(q) h_i)`` of the links' centres of mass, ``h_i``
+        the first moment ``m_i c_i`` in link ``i``'s frame ``T_0i = (R_i, p_i)`` (zero for a robot's own
+        inertias, its frames at the centres of mass; :mod:`~mr_gym.symbolic.parameters`)."""
+        g = [_to_symengine(gk) for gk in self.robot.gravity]
         U = se.Integer(0)
-        for m, T in zip(self.robot.masses, self.link_frames, strict=True):
-            U = U - SYMENGINE.exact(float(m)) * sum(SYMENGINE.exact(float(g[k])) * T[k, 3] for k in range(3))
+        for G, T in zip(self.Glist, self.link_frames, strict=True):
+            m, h = G[3, 3], (G[2, 4], G[0, 5], G[1, 3])  # [h] = G[:3, 3:]
+            U = U - m * sum(g[k] * T[k, 3] for k in range(3))
+            if any(hj != 0 for hj in h):
+                U = U - sum(g[k] * T[k, j] * h[j] for k in range(3) for j in range(3))
         return U
 
     @cached_property
@@ -331,13 +367,25 @@ class SymEngineFace:
     def tau_newton_euler(self):
         self._step("recursive Newton-Euler tau(q, qd, qdd)")
         r = self.robot
-        return inverse_dynamics(self.q, self.qd, self.qdd, r.gravity, [0] * 6, r.Mlist, r.Glist, r.Slist)
+        return inverse_dynamics(self.q, self.qd, self.qdd, r.gravity, [0] * 6, r.Mlist, self.Glist, r.Slist)
+
+    @cached_property
+    def regressor(self):
+        """The regressor ``Y(q, qd, qdd) = d tau / d pi`` (``n x 10 n``): the Newton-Euler torques are linear in
+        the inertial parameters, ``tau = Y pi`` (ch 8.2.1, the rigid-body equation 8.42 linear in ``G_i``), so
+        the Jacobian is exact. Columns in :func:`~mr_gym.symbolic.parameters.parameter_symbols`' order; for a
+        face without ``parameters``, that of the same robot with them (``Y @ inertial_parameters(robot)`` is
+        its ``tau``)."""
+        if self.parameters is None:
+            return SymEngineFace(self.robot, self.progress, "inertial").regressor
+        self._step("regressor Y = d tau / d pi")
+        return self.tau_newton_euler.jacobian(self.parameters)
 
     @cached_property
     def c_newton_euler(self):
         """``c(q, qd)`` by Newton-Euler: the torques with ``qdd = 0`` and no gravity."""
         r = self.robot
-        return inverse_dynamics(self.q, self.qd, [0] * self.n, [0, 0, 0], [0] * 6, r.Mlist, r.Glist, r.Slist)
+        return inverse_dynamics(self.q, self.qd, [0] * self.n, [0, 0, 0], [0] * 6, r.Mlist, self.Glist, r.Slist)
 
     @cached_property
     def bias_newton_euler(self):
@@ -345,7 +393,7 @@ class SymEngineFace:
         ``qdd = 0`` into the full torques: the same expressions, in a form common-subexpression elimination
         handles far worse)."""
         r = self.robot
-        return inverse_dynamics(self.q, self.qd, [0] * self.n, r.gravity, [0] * 6, r.Mlist, r.Glist, r.Slist)
+        return inverse_dynamics(self.q, self.qd, [0] * self.n, r.gravity, [0] * 6, r.Mlist, self.Glist, r.Slist)
 
     @cached_property
     def euler_lagrange(self):
@@ -371,45 +419,81 @@ class Derivation:
     """The symbolic model of one robot: kinematics and Lagrangian dynamics.
 
     Every attribute is computed on first use (SymEngine inside: :attr:`symengine`) and returned as
-    SymPy. Symbols: ``q`` (``theta_i``), ``qd`` (``thetadot_i``), ``qdd``.
+    SymPy. Symbols: ``q`` (``theta_i``), ``qd`` (``thetadot_i``), ``qdd``, the robot's own
+    (:attr:`Robot.symbols <mr_gym.symbolic.robots.Robot.symbols>`, as given, assumptions kept) and, with
+    ``parameters="inertial"``, :attr:`parameters`.
     """
 
-    def __init__(self, robot: Robot, progress: bool = False):
+    def __init__(self, robot: Robot, progress: bool = False, parameters: str | None = None):
         if not isinstance(robot, Robot):
             raise ValueError(f"robot must be a mr_gym.symbolic.robots.Robot; got {type(robot).__name__}")
         self.robot = robot
         self.n = robot.n
         self.progress = progress
         #: the same quantities as SymEngine objects (what the compiler prints), without the conversion to SymPy
-        self.symengine = SymEngineFace(robot, progress)
+        self.symengine = SymEngineFace(robot, progress, parameters)
+        #: the ``10 n`` inertial parameters (SymPy column, pinocchio's order) with ``parameters="inertial"``, else None
+        self.parameters = None if parameters is None else _sympy_column(parameter_symbols(self.n))
+        self._symbols = self._own_symbols()
         self.q, self.qd, self.qdd = (_to_sympy(v) for v in (self.symengine.q, self.symengine.qd, self.symengine.qdd))
 
+    def _own_symbols(self):
+        """SymPy's symbols by the SymEngine face's plain ones (SymEngine drops ``positive=True``): the robot's and
+        the parameters'; a ``ValueError`` where a robot's symbol takes a name the derivation uses."""
+        import sympy as sp
+
+        own = [] if self.parameters is None else list(self.parameters)
+        if not self.robot.symbols:
+            return {sp.Symbol(s.name): s for s in own}
+        fields = ("M", "Slist", "Mlist", "gravity") + (("Glist",) if self.parameters is None else ())
+        used = set().union(*(e.free_symbols for k in fields for e in getattr(self.robot, k).flat))
+        taken = {f"{v}_{i + 1}" for v in ("theta", "thetadot", "thetaddot") for i in range(self.n)}
+        taken |= {f"{p}_{i + 1}" for p in PARAMETER_NAMES for i in range(self.n)} if own else set()
+        clash = sorted(s.name for s in used if s.name in taken)
+        if clash:
+            raise ValueError(f"the robot's symbols {clash} take names the derivation uses (theta_i, thetadot_i, "
+                             "thetaddot_i and the inertial parameters' m_i, mc_x_i, ...): rename them")  # fmt: skip
+        return {sp.Symbol(s.name): s for s in (*used, *own)}
+
+    def _sympy(self, x):
+        """A SymEngine result as SymPy, in the robot's own symbols."""
+        out = _to_sympy(x)
+        return out.xreplace(self._symbols) if self._symbols else out
+
     # ----- the public SymPy face
-    T = property(lambda self: _to_sympy(self.symengine.T), doc="End-effector pose ``T(q)`` (ch 4, eq 4.14).")
-    Js = property(lambda self: _to_sympy(self.symengine.Js), doc="Space Jacobian ``J_s(q)`` (ch 5, eq 5.11).")
-    Jb = property(lambda self: _to_sympy(self.symengine.Jb), doc="Body Jacobian ``J_b(q)`` (ch 5, eq 5.18).")
-    link_frames = property(lambda self: [_to_sympy(T) for T in self.symengine.link_frames], doc="``T_{0i}(q)``.")
+    T = property(lambda self: self._sympy(self.symengine.T), doc="End-effector pose ``T(q)`` (ch 4, eq 4.14).")
+    Js = property(lambda self: self._sympy(self.symengine.Js), doc="Space Jacobian ``J_s(q)`` (ch 5, eq 5.11).")
+    Jb = property(lambda self: self._sympy(self.symengine.Jb), doc="Body Jacobian ``J_b(q)`` (ch 5, eq 5.18).")
+    link_frames = property(lambda self: [self._sympy(T) for T in self.symengine.link_frames], doc="``T_{0i}(q)``.")
     link_jacobians = property(
-        lambda self: [_to_sympy(J) for J in self.symengine.link_jacobians], doc="Body Jacobian of each link."
+        lambda self: [self._sympy(J) for J in self.symengine.link_jacobians], doc="Body Jacobian of each link."
     )
-    M = property(lambda self: _to_sympy(self.symengine.M), doc="Mass matrix ``M(q)``.")
-    g = property(lambda self: _to_sympy(self.symengine.g), doc="Gravity torques ``g(q) = dU/dq``.")
-    C = property(lambda self: _to_sympy(self.symengine.C), doc="Coriolis matrix ``C(q, qd)``.")
-    c = property(lambda self: _to_sympy(self.symengine.c), doc="Velocity-product torques ``c(q, qd) = C qd``.")
-    kinetic_energy = property(lambda self: _to_sympy(self.symengine.K), doc="``K = 1/2 qd^T M(q) qd`` (ch 8, eq 8.54).")
-    potential_energy = property(lambda self: _to_sympy(self.symengine.U), doc="``U(q)``.")
+    M = property(lambda self: self._sympy(self.symengine.M), doc="Mass matrix ``M(q)``.")
+    g = property(lambda self: self._sympy(self.symengine.g), doc="Gravity torques ``g(q) = dU/dq``.")
+    C = property(lambda self: self._sympy(self.symengine.C), doc="Coriolis matrix ``C(q, qd)``.")
+    c = property(lambda self: self._sympy(self.symengine.c), doc="Velocity-product torques ``c(q, qd) = C qd``.")
+    kinetic_energy = property(
+        lambda self: self._sympy(self.symengine.K), doc="``K = 1/2 qd^T M(q) qd`` (ch 8, eq 8.54)."
+    )
+    potential_energy = property(lambda self: self._sympy(self.symengine.U), doc="``U(q)``.")
     lagrangian = property(
-        lambda self: _to_sympy(self.symengine.K - self.symengine.U), doc="``L = K - U`` (ch 8, eq 8.2)."
+        lambda self: self._sympy(self.symengine.K - self.symengine.U), doc="``L = K - U`` (ch 8, eq 8.2)."
     )
-    euler_lagrange = property(lambda self: _to_sympy(self.symengine.euler_lagrange), doc="``d/dt dL/dqd - dL/dq``.")
-    tau_newton_euler = property(lambda self: _to_sympy(self.symengine.tau_newton_euler), doc="``tau`` by Newton-Euler.")
+    euler_lagrange = property(lambda self: self._sympy(self.symengine.euler_lagrange), doc="``d/dt dL/dqd - dL/dq``.")
+    tau_newton_euler = property(
+        lambda self: self._sympy(self.symengine.tau_newton_euler), doc="``tau`` by Newton-Euler."
+    )
+    regressor = property(
+        lambda self: self._sympy(self.symengine.regressor),
+        doc="The regressor ``Y(q, qd, qdd)`` (``n x 10 n``), ``tau = Y pi`` (:attr:`SymEngineFace.regressor`).",
+    )
 
     @property
     def Gamma(self):
         """Christoffel symbols as a SymPy ``Array`` of shape ``(n, n, n)``, ``Gamma[i, j, k]``."""
         import sympy as sp
 
-        return sp.Array([[[sp.sympify(e) for e in row] for row in plane] for plane in self.symengine.Gamma])
+        return sp.Array([[[self._sympy(e) for e in row] for row in plane] for plane in self.symengine.Gamma])
 
     def equations_of_motion(self, form: str = "christoffel"):
         """``tau`` as the sheet writes it (ch 8): ``"c"`` eq 0.2 ``M qdd + c + dU/dq``,
@@ -428,7 +512,7 @@ class Derivation:
             e = s.M * s.qdd + quad + s.g
         else:
             raise ValueError(f"form must be 'c', 'coriolis' or 'christoffel'; got {form!r}")
-        return _to_sympy(e)
+        return self._sympy(e)
 
     def latex(self, name: str) -> str:
         """LaTeX of one attribute (``"M"``, ``"g"``, ``"C"``, ...), simplified for arms of up to 3 joints."""
@@ -440,6 +524,10 @@ class Derivation:
         return sp.latex(e)
 
 
-def derive(robot: Robot, progress: bool = False) -> Derivation:
-    """Derive a robot's kinematics and dynamics symbolically (lazily, attribute by attribute)."""
-    return Derivation(robot, progress=progress)
+def derive(robot: Robot, progress: bool = False, parameters: str | None = None) -> Derivation:
+    """Derive a robot's kinematics and dynamics symbolically (lazily, attribute by attribute).
+
+    ``parameters="inertial"``: in each link's ten inertial parameters (:attr:`Derivation.parameters`,
+    pinocchio's order, ``I`` about the link frame's origin: :mod:`~mr_gym.symbolic.parameters`) in place of its
+    ``G_i``; ``None``: the robot's own inertias."""
+    return Derivation(robot, progress=progress, parameters=parameters)

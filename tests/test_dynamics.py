@@ -13,6 +13,7 @@ import mr_gym.symbolic as S
 from mr_gym.symbolic import robots
 from mr_gym.symbolic.robots.interop import to_pinocchio
 from tests.conftest import rk4
+from tests.test_symbolic_parameters import example_8_1
 
 
 def _states(robot, k=12, seed=0):
@@ -188,17 +189,8 @@ def test_book_closed_form_point_mass_2r():
     L1, L2, m1, m2, g = sp.Rational(3, 2), sp.Rational(3, 4), 2, sp.Rational(1, 2), sp.Float(9.81)
     r = robots.planar_2r(L1=1.5, L2=0.75, m1=2.0, m2=0.5, point_mass=True)
     d = S.derive(r)
-    t1, t2 = d.q
-    td1, td2 = d.qd
-    c2, s2 = sp.cos(t2), sp.sin(t2)
-    M_book = sp.Matrix(
-        [
-            [m1 * L1**2 + m2 * (L1**2 + 2 * L1 * L2 * c2 + L2**2), m2 * (L1 * L2 * c2 + L2**2)],
-            [m2 * (L1 * L2 * c2 + L2**2), m2 * L2**2],
-        ]
-    )
-    c_book = sp.Matrix([-m2 * L1 * L2 * s2 * (2 * td1 * td2 + td2**2), m2 * L1 * L2 * td1**2 * s2])
-    g_book = sp.Matrix([(m1 + m2) * L1 * g * sp.cos(t1) + m2 * g * L2 * sp.cos(t1 + t2), m2 * g * L2 * sp.cos(t1 + t2)])
+    s2 = sp.sin(d.q[1])
+    M_book, c_book, g_book = example_8_1(d.q, d.qd, L1, L2, m1, m2, g)  # the book's expressions, with numbers
     for a, b in [(d.M, M_book), (d.c, c_book), (d.g, g_book)]:
         for x, y in zip(a, b):
             assert _is_zero(x - y), (x, y)

@@ -1,5 +1,9 @@
 """The shipped arms: the planar 2R and 3R of the book's examples, the UR5 with the Modern Robotics library's
-parameters, and the Panda and UR10 from their URDFs (``descriptions/``)."""
+parameters, and the Panda and UR10 from their URDFs (``descriptions/``).
+
+The planar arms take SymPy (or SymEngine) symbols for their lengths, masses, gravity and damping: the robot is
+then symbolic (:class:`~mr_gym.symbolic.robots.Robot`), for :func:`~mr_gym.symbolic.derive` in the book's
+symbols (Example 8.1)."""
 
 from __future__ import annotations
 
@@ -8,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._backend import is_symbolic, sympy_backend
 from ..checks import check_vector
 from .model import Robot, spatial_inertia
 from .urdf import from_urdf
@@ -16,26 +21,31 @@ __all__ = ["DESCRIPTIONS", "ROBOTS", "panda", "planar_2r", "planar_3r", "ur5", "
 
 
 def _translation(x=0.0, y=0.0, z=0.0):
-    T = np.eye(4)
+    T = np.eye(4, dtype=object if is_symbolic(x, y, z) else float)
     T[:3, 3] = (x, y, z)
     return T
 
 
 def _rod(mass, length, radius=0.02):
-    """A solid cylinder along x with its frame at the centre."""
-    ixx = 0.5 * mass * radius**2
-    iyy = mass * (3 * radius**2 + length**2) / 12.0
+    """A solid cylinder along x with its frame at the centre: ``I_xx = m r^2 / 2``,
+    ``I_yy = I_zz = m (3 r^2 + L^2) / 12``; the numbers exact (``r = 1/50``) when the mass or length is a symbol."""
+    if is_symbolic(mass, length):
+        mass, length, radius = (sympy_backend().exact(x) for x in (mass, length, radius))
+    ixx = mass * radius**2 / 2
+    iyy = mass * (3 * radius**2 + length**2) / 12
     return spatial_inertia([ixx, iyy, iyy], mass)
 
 
 def _planar(name, lengths, masses, point_mass, tau_limits, gravity, damping):
     n = len(lengths)
-    x = np.concatenate([[0.0], np.cumsum(lengths)])  # joint i at x[i]
-    S = np.zeros((6, n))
-    S[2] = 1.0
+    symbolic = is_symbolic(lengths)
+    x = np.concatenate([[0], np.cumsum(np.array(lengths, dtype=object))]) if symbolic else \
+        np.concatenate([[0.0], np.cumsum(lengths)])  # joint i at x[i]  # fmt: skip
+    S = np.zeros((6, n), dtype=x.dtype)
+    S[2] = 1
     S[4] = -x[:n]  # v = -omega x q for q = (x_i, 0, 0)
     # Link i's frame: its mass at the link's end (point mass) or centre (rod).
-    com = x[1:] if point_mass else x[:n] + 0.5 * np.asarray(lengths)
+    com = x[1:] if point_mass else x[:n] + np.asarray(lengths, dtype=x.dtype) / 2
     frames = [_translation(c) for c in com]
     Mlist = [frames[0]] + [_translation(com[i] - com[i - 1]) for i in range(1, n)] + [_translation(x[n] - com[-1])]
     if point_mass:
@@ -58,7 +68,10 @@ def _planar(name, lengths, masses, point_mass, tau_limits, gravity, damping):
 
 
 def _planar_name(base, point_mass, gravity):
-    gravity = check_vector("gravity", gravity, (3,))
+    if not is_symbolic(gravity):
+        gravity = check_vector("gravity", gravity, (3,))
+    elif len(gravity) != 3:
+        raise ValueError(f"gravity must have 3 entries; got {gravity!r}")
     kind = "point-mass" if point_mass else "rod"
     table = "_table" if abs(gravity[0]) + abs(gravity[1]) == 0 else ""
     return f"{base}_{kind}{table}"
@@ -78,7 +91,9 @@ def planar_2r(
 
     ``point_mass=True`` is the book's model (Example 8.1 / Figure 8.1): masses
     ``m1``, ``m2`` at the links' far ends, whose ``M(theta)``, ``c`` and ``g`` are in
-    closed form in the text. Otherwise the links are uniform rods (radius 2 cm).
+    closed form in the text. Otherwise the links are uniform rods (radius 2 cm). SymPy symbols for the
+    lengths, masses, gravity or damping give a symbolic robot (Example 8.1 in the book's symbols:
+    ``planar_2r(L1=L1, L2=L2, m1=m1, m2=m2, point_mass=True, gravity=(0, -g, 0))``).
     ``gravity=(0, 0, -9.81)`` lays the arm on a table (gravity along the joint axes
     does no work), like MuJoCo's Reacher. The default torque limits hold either
     arm at any angle with a margin; ``damping`` is the joints' viscous friction (N m s/rad).
@@ -95,7 +110,8 @@ def planar_3r(
     gravity=(0.0, -9.81, 0.0),
     damping=0.05,
 ) -> Robot:
-    """A planar 3R arm (uniform rods by default), in a vertical plane (gravity -y) unless ``gravity`` says otherwise."""
+    """A planar 3R arm (uniform rods by default), in a vertical plane (gravity -y) unless ``gravity`` says otherwise;
+    symbols as :func:`planar_2r`'s."""
     name = _planar_name("planar_3r", point_mass, gravity)
     return _planar(name, list(lengths), list(masses), point_mass, tau_limits, gravity, damping)
 
