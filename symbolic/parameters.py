@@ -79,9 +79,17 @@ def link_parameters(G) -> np.ndarray:
     return np.array([m, *h, I_o[0, 0], I_o[0, 1], I_o[1, 1], I_o[0, 2], I_o[1, 2], I_o[2, 2]])
 
 
-def inertial_parameters(robot) -> np.ndarray:
+def inertial_parameters(robot):
     """The robot's ``10 n`` inertial parameters ``pi`` (link by link, :data:`PARAMETER_NAMES` each, in the links'
-    frames: the module's convention), so that ``Y(q, qd, qdd) pi`` is its inverse dynamics."""
+    frames: the module's convention), so that ``Y(q, qd, qdd) pi`` is its inverse dynamics: a float array, or for
+    a robot with symbols (``robot.is_symbolic``) a SymPy column of its expressions."""
+    if getattr(robot, "is_symbolic", False):
+        import sympy as sp
+
+        def entries(G):
+            return [G[3, 3], G[2, 4], G[0, 5], G[1, 3], G[0, 0], G[0, 1], G[1, 1], G[0, 2], G[1, 2], G[2, 2]]
+
+        return sp.Matrix([e for G in robot.Glist for e in entries(np.asarray(G, dtype=object))])
     return np.concatenate([link_parameters(G) for G in robot.Glist])
 
 

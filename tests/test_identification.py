@@ -163,7 +163,7 @@ def test_differentiate_recovers_the_derivatives_of_a_noisy_sinusoid():
 def _measured(robot, Glist_true, traj, rate=100.0, noise=0.01, seed=0):
     """What a lab records along ``traj``: positions (with encoder noise) filtered to speeds and accelerations, and
     torques from the true arm (the library's inverse dynamics) with ``noise`` (relative) Gaussian noise."""
-    t, q, qd, qdd = traj.sample(rate)
+    _, q, qd, qdd = traj.sample(rate)
     tau = _library_torques(robot, Glist_true, q, qd, qdd)
     rng = np.random.default_rng(seed)
     tau_noisy = tau + noise * tau.std(axis=0) * rng.normal(size=tau.shape)
@@ -236,3 +236,18 @@ def test_identification_errors_name_the_argument():
         identify(r, q, q, q, np.zeros((4, 2)))
     with pytest.raises(ValueError, match="qd contains NaN"):
         identify(r, q, np.full((5, 2), np.nan), q, q)
+
+
+def test_a_symbolic_robots_parameters_are_its_expressions():
+    import sympy as sp
+
+    L1, L2, m1, m2 = sp.symbols("L1 L2 m1 m2", positive=True)
+    r = robots.planar_2r(L1=L1, L2=L2, m1=m1, m2=m2)
+    pi = inertial_parameters(r)
+    assert pi.shape == (20, 1) and pi[0] == m1 and pi[10] == m2
+    for i in range(2):
+        G = sp.Matrix(spatial_inertia_from_parameters(list(pi[10 * i : 10 * i + 10])))
+        assert sp.simplify(G - sp.Matrix(r.Glist[i])) == sp.zeros(6, 6)
+    numeric = robots.planar_2r()
+    values = {L1: 1.0, L2: 1.0, m1: 1.0, m2: 1.0}  # planar_2r's own numbers (its M[0, 3] is L1 + L2)
+    assert np.allclose(np.array(pi.subs(values), dtype=float).ravel(), inertial_parameters(numeric))
