@@ -3,7 +3,9 @@
 A robot's module lives in :func:`cache_dir` (``$MR_GYM_CACHE``, else ``$XDG_CACHE_HOME/mr-gym``, else
 ``~/.cache/mr-gym``) under a name keyed by a hash of the robot (:meth:`~mr_gym.symbolic.robots.Robot.key`)
 and of the generator's own source (:func:`generator_hash`), so editing the compiler or the derivation
-rebuilds every model. It is written atomically (a temporary file, then ``os.replace``) with a first line
+rebuilds every model. The parametric module, whose kernels take the inertial parameters as an argument, is
+keyed by the kinematic chain alone (:func:`kinematic_key`), so robots that differ only in their inertias,
+damping, limits or names share it. It is written atomically (a temporary file, then ``os.replace``) with a first line
 holding the SHA-256 of the rest, under an exclusive file lock: processes compiling the same robot at once
 derive it once, the others wait and load. A file whose checksum does not match (a crash mid-write) is
 rebuilt. numba keeps its own machine-code cache of each kernel in ``__pycache__`` beside the module; a
@@ -39,6 +41,10 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
+from .generate import CHAIN_PARTS, kinematic_chain
+
 __all__ = [
     "DISK_FULL",
     "cache_dir",
@@ -49,6 +55,7 @@ __all__ = [
     "generator_hash",
     "import_generated",
     "in_memory",
+    "kinematic_key",
     "locked",
     "make_dirs",
     "module_name",
@@ -67,6 +74,8 @@ _GENERATOR_SOURCES = (
     "compiler/generate.py",
     "compiler/printer.py",
     "compiler/template.py",
+    "compiler/template_parametric.py",
+    "parameters.py",
     "dynamics.py",
     "kinematics.py",
     "rigid_motions.py",
@@ -77,15 +86,18 @@ _GENERATOR_SOURCES = (
 )
 
 
+#: the generator's sources as this process imported them (read on import, as the templates are: a source edited
+#: while a process runs does not give that process's modules the new name)
+_SOURCES = hashlib.sha256(b"".join((_SYMBOLIC / name).read_bytes() for name in _GENERATOR_SOURCES)).hexdigest()
+
+
 @functools.cache
 def generator_hash() -> str:
-    """A hash of the generator's sources and of the numba, SymEngine and Python versions."""
+    """A hash of the generator's sources (:data:`_SOURCES`) and of the numba, SymEngine and Python versions."""
     import numba
     import symengine
 
-    h = hashlib.sha256()
-    for name in _GENERATOR_SOURCES:
-        h.update((_SYMBOLIC / name).read_bytes())
+    h = hashlib.sha256(_SOURCES.encode())
     h.update(f"numba {numba.__version__} symengine {symengine.__version__} py {sys.version_info[:2]}".encode())
     return h.hexdigest()[:12]
 
@@ -98,10 +110,28 @@ def cache_dir() -> Path:
     return Path(base) / "mr-gym"
 
 
+def kinematic_key(robot) -> str:
+    """A hash of what a parametric model's equations depend on, its
+    :func:`~mr_gym.symbolic.compiler.generate.kinematic_chain`: the joint count, ``Slist``, ``M``, ``Mlist`` (the
+    link frames, at the nominal centres of mass) and ``gravity``, rounded to 12 decimals; not the inertias
+    (``Glist``), damping, limits or names."""
+    chain = kinematic_chain(robot)
+    h = hashlib.sha256(f"chain of {chain.n} joints".encode())
+    for a in (chain.Slist, chain.M, chain.Mlist, chain.gravity):
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()[:16]
+
+
 def module_path(robot, directory: Path | None = None, part: str = "core") -> Path:
-    """The path of one part of the generated model of ``robot`` in ``directory`` (default :func:`cache_dir`)."""
+    """The path of one part of the generated model of ``robot`` in ``directory`` (default :func:`cache_dir`):
+    the parametric part and the regressor under :func:`kinematic_key` (no robot name), the others under the
+    robot's name and key."""
+    directory = Path(directory or cache_dir())
+    if part in CHAIN_PARTS:
+        suffix = "" if part == "parametric" else f"_{part}"
+        return directory / f"mr_model_parametric_n{robot.n}_{kinematic_key(robot)}_{generator_hash()}{suffix}.py"
     suffix = "" if part == "core" else f"_{part}"
-    return Path(directory or cache_dir()) / f"mr_model_{robot.name}_{robot.key()}_{generator_hash()}{suffix}.py"
+    return directory / f"mr_model_{robot.name}_{robot.key()}_{generator_hash()}{suffix}.py"
 
 
 def _owners() -> tuple[int, int]:

@@ -9,6 +9,13 @@ symbols are a module of their own, generated and compiled only when first asked 
 outputs becomes straight-line code (:mod:`~mr_gym.symbolic.compiler.printer`);
 the template (:mod:`~mr_gym.symbolic.compiler.template`) adds forward dynamics
 and the integrators.
+
+The parametric module (``part="parametric"``) is the same Newton-Euler recursion with each link's spatial
+inertia written in its ten inertial parameters (:func:`~mr_gym.symbolic.parameters.spatial_inertia_from_parameters`,
+ch 8, eq 8.42), so its kernels take them as an argument ``params`` and read nothing of the robot's ``Glist``;
+:mod:`~mr_gym.symbolic.compiler.template_parametric` adds forward dynamics and the integrators. The joint-torque
+regressor ``Y = dtau/dpi`` (tau is linear in pi, ch 8.4), the Jacobian of those torques, is a module of its own
+(``part="regressor"``).
 """
 
 from __future__ import annotations
@@ -16,35 +23,76 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
 import symengine as se
 
-from ..dynamics import Derivation, inverse_dynamics
+from .._backend import SYMENGINE
+from ..dynamics import SymEngineFace, inverse_dynamics
+from ..parameters import parameter_symbols, spatial_inertia_from_parameters
 from ..robots import Robot
 from .printer import kernel_source, straight_line, unpack
 
-__all__ = ["PARTS", "TEMPLATE_PATH", "companion_kernels", "companion_source", "generate_source"]
+__all__ = [
+    "CHAIN_PARTS",
+    "PARAMETRIC_TEMPLATE_PATH",
+    "PARTS",
+    "TEMPLATE_PATH",
+    "companion_kernels",
+    "companion_source",
+    "generate_source",
+    "kinematic_chain",
+]
 
 TEMPLATE_PATH = Path(__file__).with_name("template.py")
+PARAMETRIC_TEMPLATE_PATH = Path(__file__).with_name("template_parametric.py")
 _BEGIN, _END = "# -- generated kernels --\n", "# -- end of stand-ins --\n"
+_BAKED = "# -- a baked model's entry points --\n"  # the template's solver and integrators end here
+_PARAMETRIC = "# -- end of template --\n"  # the parametric template's entry points begin here
+#: the templates as this process read them on import, with the rest of the generator (cache.generator_hash)
+_TEMPLATES = {path: path.read_text() for path in (TEMPLATE_PATH, PARAMETRIC_TEMPLATE_PATH)}
 
 
-def _template_parts(n: int) -> tuple[str, str]:
-    """The template's text above the generated kernels (with ``N = n``) and below them."""
-    text = TEMPLATE_PATH.read_text()
+def _template_parts(n: int, part: str = "core") -> tuple[str, str]:
+    """The template's text above the generated kernels (with ``N = n``) and below them: for the parametric part,
+    the template's solver and integrators, then the parametric template's entry points."""
+    text = _TEMPLATES[TEMPLATE_PATH]
     head, rest = text.split(_BEGIN)
     _, tail = rest.split(_END)
     head, count = re.subn(r"^N = \d+.*$", f"N = {n}", head, count=1, flags=re.MULTILINE)
     if count != 1:
         raise RuntimeError(f"{TEMPLATE_PATH} has no line 'N = ...' to set the joint count in")
+    if part == "parametric":
+        tail = tail.split(_BAKED)[0] + _TEMPLATES[PARAMETRIC_TEMPLATE_PATH].split(_PARAMETRIC)[1]
     return head, tail
 
 
-#: the kernels of each generated module: "core" (what environments and controllers call), and the
-#: Christoffel symbols (the largest by far: generated and compiled only when first asked for)
-PARTS = ("core", "christoffel")
+#: the kernels of each generated module: "core" (what environments and controllers call), the
+#: Christoffel symbols (the largest by far: generated and compiled only when first asked for), the
+#: parametric model (the inertial parameters an argument) and the joint-torque regressor (both also generated
+#: when first asked for, and keyed by the kinematic chain alone: :data:`CHAIN_PARTS`)
+PARTS = ("core", "christoffel", "parametric", "regressor")
+CHAIN_PARTS = ("parametric", "regressor")
 
 
-def _mass_matrix_newton_euler(s, robot):
+#: the decimals a parametric model's kinematic data are rounded to, in its text and its cache key: a URDF's link
+#: frame at a merged centre of mass (``sum m c / sum m``) moves by a rounding error when a mass changes
+CHAIN_DECIMALS = 12
+
+
+def kinematic_chain(robot: Robot) -> Robot:
+    """What a parametric model is made of: ``robot`` with ``Slist``, ``M``, ``Mlist`` and ``gravity`` rounded to
+    :data:`CHAIN_DECIMALS` decimals (``-0.0`` read as ``0.0``), named ``"chain"``. Its inertias, the robot's own,
+    enter no parametric kernel."""
+
+    def rounded(a):
+        return np.round(np.asarray(a, dtype=float), CHAIN_DECIMALS) + 0.0
+
+    return Robot(name="chain", M=rounded(robot.M), Slist=rounded(robot.Slist), Mlist=rounded(robot.Mlist),
+                 Glist=robot.Glist, gravity=rounded(robot.gravity), q_limits=robot.q_limits,
+                 home=robot.home)  # fmt: skip
+
+
+def _mass_matrix_newton_euler(q, robot, Glist):
     """``M(q)`` column by column from recursive Newton-Euler with ``qdd = e_j`` (the library's ``MassMatrix``):
     about half the operations of the Lagrangian ``sum_i J_i^T G_i J_i`` after CSE, the same matrix."""
     n = robot.n
@@ -52,8 +100,22 @@ def _mass_matrix_newton_euler(s, robot):
     for j in range(n):
         e = [0] * n
         e[j] = 1
-        cols.append(inverse_dynamics(s.q, [0] * n, e, [0, 0, 0], [0] * 6, robot.Mlist, robot.Glist, robot.Slist))
+        cols.append(inverse_dynamics(q, [0] * n, e, [0, 0, 0], [0] * 6, robot.Mlist, Glist, robot.Slist))
     return [[cols[min(i, j)][max(i, j)] for j in range(n)] for i in range(n)]  # exactly symmetric
+
+
+def _bias_source(p, M, h, unpacked, names) -> str:
+    """The kernel ``bias_1(q, qd, M, hw, p)`` the template's Cholesky solve reads: the lower triangle of ``M`` and
+    ``h = c + g`` in one CSE pass. ``p``: ``"params"`` (a parametric model's, which it reads) or ``None`` (a baked
+    model's: the argument is ``None``, and ignored)."""
+    n = len(h)
+    mh = [(f"M[{i}, {j}]", M[i][j]) for i in range(n) for j in range(i + 1)] + [(f"hw[{i}]", h[i]) for i in range(n)]
+    sig = f"float64[::1], float64[::1], float64[:, ::1], float64[::1], {'none' if p is None else 'float64[::1]'}"
+    return (
+        f'\n@kernel("void({sig})")\ndef bias_1(q, qd, M, hw, {p or "p"}):\n'
+        + "\n".join(unpacked + straight_line(mh, names))
+        + "\n\n"
+    )
 
 
 def generate_source(robot: Robot, progress=None, part: str = "core") -> str:
@@ -61,20 +123,35 @@ def generate_source(robot: Robot, progress=None, part: str = "core") -> str:
     called after each kernel."""
     if part not in PARTS:
         raise ValueError(f"part must be one of {PARTS}; got {part!r}")
-    s = Derivation(robot).symengine
+    if part in CHAIN_PARTS:
+        robot = kinematic_chain(robot)
+    s = SymEngineFace(robot)
     n = robot.n
     q_un, qn = unpack(list(s.q), "q")
     qd_un, qdn = unpack(list(s.qd), "qd")
     qdd_un, qddn = unpack(list(s.qdd), "qdd")
-    head, tail = _template_parts(n)
-    parts = [f"# Generated by mr-gym for robot {robot.name!r} (n = {n}, {part}) from the compiler's template; "
-             "do not edit.\n", head]  # fmt: skip
+    head, tail = _template_parts(n, part)
+    # the parametric module is keyed by the kinematic chain alone (cache.kinematic_key): its text names no robot
+    what = f"a chain of {n} joints" if part in CHAIN_PARTS else f"robot {robot.name!r}"
+    parts = [f"# Generated by mr-gym for {what} (n = {n}, {part}) from the compiler's template; do not edit.\n", head]
 
     def emit(name, inputs, out_rank, outputs, unpacked, names):
-        parts.append("\n" + kernel_source(name, inputs, out_rank, unpacked + straight_line(outputs, names)))
+        lines = unpacked + straight_line(outputs, names)
+        parts.append("\n" + kernel_source(name, inputs, out_rank, lines, shared=("params",)))
         if progress is not None:
             progress(name)
 
+    if part == "parametric":
+        parts.append(_parametric_kernels(robot, s, emit, (q_un, qn), (qd_un, qdn), (qdd_un, qddn)))
+        if progress is not None:
+            progress("forward dynamics")
+        parts.append(tail)
+        return "".join(parts)
+    if part == "regressor":
+        Y = _regressor(robot, s)
+        emit("regressor", ["q", "qd", "qdd"], 2, [(f"out[{i}, {k}]", Y[i, k]) for i in range(n) for k in range(10 * n)],
+             q_un + qd_un + qdd_un, {**qn, **qdn, **qddn})  # fmt: skip
+        return "".join(parts)
     if part == "christoffel":
         G = s.Gamma
         gamma = [(f"out[{i}, {j}, {k}]", G[i][j][k]) for i in range(n) for j in range(n) for k in range(n)]
@@ -87,7 +164,7 @@ def generate_source(robot: Robot, progress=None, part: str = "core") -> str:
     emit("fk", ["q"], 2, fk, q_un, qn)
     for name, J in (("jacobian_space", s.Js), ("jacobian_body", s.Jb)):
         emit(name, ["q"], 2, [(f"out[{i}, {j}]", J[i, j]) for i in range(6) for j in range(n)], q_un, qn)
-    M = _mass_matrix_newton_euler(s, robot)
+    M = _mass_matrix_newton_euler(s.q, robot, robot.Glist)
     emit("mass_matrix", ["q"], 2, [(f"out[{i}, {j}]", M[i][j]) for i in range(n) for j in range(n)], q_un, qn)
     emit("gravity_forces", ["q"], 1, [(f"out[{i}]", s.g[i]) for i in range(n)], q_un, qn)
     emit("potential_energy", ["q"], 1, [("out[0]", s.U)], q_un, qn)
@@ -99,16 +176,67 @@ def generate_source(robot: Robot, progress=None, part: str = "core") -> str:
     c = s.c_newton_euler
     emit("velocity_forces", ["q", "qd"], 1, [(f"out[{i}]", c[i]) for i in range(n)], q_un + qd_un, states)
     emit("bias_forces", ["q", "qd"], 1, [(f"out[{i}]", h[i]) for i in range(n)], q_un + qd_un, states)
-    # M (lower triangle, all the Cholesky reads) and h = c + g in one CSE pass: the template's bias_1
-    mh = [(f"M[{i}, {j}]", M[i][j]) for i in range(n) for j in range(i + 1)] + [(f"hw[{i}]", h[i]) for i in range(n)]
-    parts.append(
-        '\n@kernel("void(float64[::1], float64[::1], float64[:, ::1], float64[::1])")\n'
-        "def bias_1(q, qd, M, hw):\n" + "\n".join(q_un + qd_un + straight_line(mh, states)) + "\n\n"
-    )
+    parts.append(_bias_source(None, M, h, q_un + qd_un, states))
     if progress is not None:
         progress("forward dynamics")
     parts.append(tail)
     return "".join(parts)
+
+
+def _parametric_rnea(robot, s):
+    """The parameter symbols ``pi`` (:func:`~mr_gym.symbolic.parameters.parameter_symbols`), the links' spatial
+    inertias in them (:func:`~mr_gym.symbolic.parameters.spatial_inertia_from_parameters`, ch 8, eq 8.42), and
+    ``rnea(qd, qdd, g)``: recursive Newton-Euler (ch 8.3.2) of ``robot``'s chain with those inertias. Only
+    ``Slist``, ``Mlist`` and ``gravity`` enter."""
+    pi = parameter_symbols(robot.n, "symengine")
+    G = [spatial_inertia_from_parameters(pi[10 * i : 10 * i + 10]) for i in range(robot.n)]
+
+    def rnea(qd, qdd, g):
+        return inverse_dynamics(s.q, qd, qdd, g, [0] * 6, robot.Mlist, G, robot.Slist)
+
+    return pi, G, rnea
+
+
+def _regressor(robot, s):
+    """The joint-torque regressor ``Y = dtau/dpi`` (ch 8.4, ``tau = Y(q, qd, qdd) pi``): the Jacobian of the
+    parametric Newton-Euler torques, free of ``pi`` (they are linear in it)."""
+    pi, _, rnea = _parametric_rnea(robot, s)
+    Y = se.Matrix(list(rnea(s.qd, s.qdd, robot.gravity))).jacobian(se.Matrix(pi))
+    if Y.free_symbols & set(pi):
+        raise RuntimeError("the joint torques are not linear in the inertial parameters")
+    return Y
+
+
+def _parametric_kernels(robot, s, emit, q, qd, qdd) -> str:
+    """Emit the parametric kernels of ``robot``'s chain (``<quantity>_p_1`` and ``_p_b``: ``params`` after the
+    state, before ``out``); return the source of its ``bias_1``."""
+    n = robot.n
+    (q_un, qn), (qd_un, qdn), (qdd_un, qddn) = q, qd, qdd
+    pi, G, rnea = _parametric_rnea(robot, s)
+    p_un, pn = unpack(pi, "params")
+    zero = [0] * n
+
+    def vec(e):
+        return [(f"out[{i}]", e[i]) for i in range(n)]
+
+    tau = rnea(s.qd, s.qdd, robot.gravity)
+    M = _mass_matrix_newton_euler(s.q, robot, G)
+    h = rnea(s.qd, zero, robot.gravity)
+    states = {**qn, **qdn, **pn}
+    emit("inverse_dynamics_p", ["q", "qd", "qdd", "params"], 1, vec(tau),
+         q_un + qd_un + qdd_un + p_un, {**states, **qddn})  # fmt: skip
+    emit("mass_matrix_p", ["q", "params"], 2, [(f"out[{i}, {j}]", M[i][j]) for i in range(n) for j in range(n)],
+         q_un + p_un, {**qn, **pn})  # fmt: skip
+    emit("gravity_forces_p", ["q", "params"], 1, vec(rnea(zero, zero, robot.gravity)), q_un + p_un, {**qn, **pn})
+    emit("velocity_forces_p", ["q", "qd", "params"], 1, vec(rnea(s.qd, zero, [0, 0, 0])), q_un + qd_un + p_un, states)
+    emit("bias_forces_p", ["q", "qd", "params"], 1, vec(h), q_un + qd_un + p_un, states)
+    g = SYMENGINE.mat(robot.gravity, (3,), "gravity").T
+    U = se.Integer(0)
+    for i, T in enumerate(s.link_frames):  # U = -g . sum_i (m_i p_i + R_i h_i): T_0i (h_i, m_i) is m_i times the CoM
+        m_com = T[:3, :] * se.Matrix([*pi[10 * i + 1 : 10 * i + 4], pi[10 * i]])
+        U = U - (g * m_com)[0, 0]
+    emit("potential_energy_p", ["q", "params"], 1, [("out[0]", U)], q_un + p_un, {**qn, **pn})
+    return _bias_source("params", M, h, q_un + qd_un + p_un, states)
 
 
 _COMPANION = re.compile(r"^# -- model kernels: (?P<names>[\w, ]+) --\n.*?^# -- end of model kernels --\n", re.S | re.M)
@@ -132,13 +260,15 @@ def companion_kernels(template_text: str) -> list[str]:
     return _kernel_names(_companion_block(template_text))
 
 
-def companion_source(template_text: str, model_module: str) -> str:
+def companion_source(template_text: str, model_module) -> str:
     """A companion module's source: ``template_text`` (a module of kernels that call a model's kernels) with its
     block ``# -- model kernels: fk_1, step_work --`` ... ``# -- end of model kernels --`` (the stand-ins that
-    make the template a module of its own) replaced by an import of those kernels from ``model_module``."""
+    make the template a module of its own) replaced by an import of those kernels from ``model_module``: one
+    module's name, or a dict from each kernel's name to the module it is in (the model's own, its parametric one)."""
     match = _companion_block(template_text)
-    names = ", ".join(_kernel_names(match))
-    head = f"# Generated by mr-gym around {model_module} from a companion template; do not edit.\n"
-    return (
-        head + template_text[: match.start()] + f"from {model_module} import {names}\n" + template_text[match.end() :]
-    )
+    names = _kernel_names(match)
+    where = {name: model_module for name in names} if isinstance(model_module, str) else model_module
+    modules = sorted({where[name] for name in names})
+    imports = "".join(f"from {m} import {', '.join(k for k in names if where[k] == m)}\n" for m in modules)
+    head = f"# Generated by mr-gym around {', '.join(modules)} from a companion template; do not edit.\n"
+    return head + template_text[: match.start()] + imports + template_text[match.end() :]

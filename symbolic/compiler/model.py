@@ -9,6 +9,12 @@ state or a batch and checks shapes; its :attr:`~CompiledModel.kernels` are the
 raw numba functions, for code that stays in machine code (the environments'
 fused step kernels).
 
+Every dynamics method takes an optional ``params``: the ``10 n`` inertial parameters
+(:func:`~mr_gym.symbolic.parameters.inertial_parameters`; :attr:`CompiledModel.parameters` is the robot's own),
+one vector or one per state of a batch. They run the kernels of the parametric module
+(:attr:`CompiledModel.parametric_kernels`, generated on first use and shared by every robot of the same kinematic
+chain); without them the robot's own inertias are constants in the code (the default, what environments run).
+
 A :class:`CompiledModel` holds no compiled function as state: it pickles as its
 robot and re-opens the cached module on unpickling, so it survives
 ``copy.deepcopy`` and subprocess vector environments.
@@ -26,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from ..dynamics import Derivation
+from ..parameters import PARAMETER_NAMES, inertial_parameters
 from ..robots import Robot
 from .cache import (
     DISK_FULL,
@@ -192,9 +199,18 @@ class KernelSet:
     and frozen: a call with other argument types raises ``TypeError``. Names: ``<quantity>_1``
     (one state: ``fk``, ``jacobian_space``, ``jacobian_body``, ``mass_matrix``, ``christoffel``,
     ``gravity_forces``, ``potential_energy``, ``inverse_dynamics``, ``velocity_forces``,
-    ``bias_forces``, ``forward_dynamics``), ``<quantity>_b`` (a batch), ``bias_1`` (lower
-    triangle of ``M`` and ``h``), ``step_1`` / ``step_b`` and ``step_work`` (the integrator with
+    ``bias_forces``, ``forward_dynamics``), ``<quantity>_b`` (a batch), ``bias_1(q, qd, M, hw, None)``
+    (lower triangle of ``M`` and ``h``), ``step_1`` / ``step_b`` and ``step_work`` (the integrator with
     caller-owned work arrays). Each writes its result into its last argument.
+
+    The parametric module's kernels (:attr:`CompiledModel.parametric_kernels`) are named as the baked ones with
+    ``_p`` before ``_1`` / ``_b`` (``inverse_dynamics_p_1``, ``mass_matrix_p_b``, ``gravity_forces_p_1``,
+    ``velocity_forces_p_1``, ``bias_forces_p_1``, ``potential_energy_p_1``, ``forward_dynamics_p_1``,
+    ``step_p_1``, ``step_p_b``) and take ``params`` after the state (a batch kernel: ``(B, 10 n)`` or
+    ``(1, 10 n)``); they return ``False``, computing nothing, where ``params`` is not all finite, else ``True``.
+    ``step_work_p(q, qd, tau, b, params, dt, substeps, method, Mw, k)`` (for other kernels: no check);
+    ``bias_1(q, qd, M, hw, params)``. The regressor's module (keyed as the parametric one) has ``regressor_1`` /
+    ``regressor_b`` (``Y(q, qd, qdd)``, no parameters).
     """
 
     def __init__(self, module, path: Path, progress=False):
@@ -252,6 +268,7 @@ _ARGS = {
     "bias_forces": ("q", "qd"),
     "inverse_dynamics": ("q", "qd", "qdd"),
     "forward_dynamics": ("q", "qd", "tau"),
+    "regressor": ("q", "qd", "qdd"),
 }
 
 
@@ -263,6 +280,11 @@ class CompiledModel:
     ``(B, n, n)``, ``christoffel`` ``(n, n, n)`` with ``Gamma[i, j, k]``, ...
     :attr:`kernels` are the raw numba functions (:class:`KernelSet`);
     :attr:`source_path` is the generated module.
+
+    ``params`` (the dynamics methods, :meth:`step`): the ``10 n`` inertial parameters in the order of
+    :func:`~mr_gym.symbolic.parameters.inertial_parameters` (per link ``m, m c, I`` about the link frame of
+    ``Robot.Mlist``), shape ``(10 n,)`` for one state or for every state of a batch, or ``(B, 10 n)``, one
+    vector per state; ``None``, the robot's own inertias, compiled in as constants.
     """
 
     def __init__(self, robot: Robot, core, cache=None, progress=False):
@@ -274,7 +296,11 @@ class CompiledModel:
         self._cache = cache
         self._progress = progress
         self._vec = (robot.n,)
+        self._pvec = (10 * robot.n,)
         self._extra: dict = {}
+        self._own_parameters = None
+        self._parametric = None  # the parametric module's kernels, once asked for (parametric_kernels)
+        self._one_p: dict = {}  # quantity -> its parametric one-state kernel, once called (the fast path)
 
     def _part(self, part) -> KernelSet:
         """The kernels of a module generated on first use (the Christoffel symbols)."""
@@ -283,25 +309,56 @@ class CompiledModel:
             self._extra[part] = KernelSet(module, path, self._progress)
         return self._extra[part]
 
+    @property
+    def parametric_kernels(self) -> KernelSet:
+        """The raw kernels of the parametric module (:class:`KernelSet`: ``inverse_dynamics_p_1``,
+        ``step_work_p``, ...), generated on first use and cached under the kinematic chain's key
+        (:func:`~mr_gym.symbolic.compiler.cache.kinematic_key`): every robot that differs from this one only in
+        its inertias, damping, limits or names loads the same module."""
+        if self._parametric is None:
+            self._parametric = self._part("parametric")
+        return self._parametric
+
+    @property
+    def parameters(self) -> np.ndarray:
+        """The robot's own ``10 n`` inertial parameters (:func:`~mr_gym.symbolic.parameters.inertial_parameters`;
+        a fresh copy, to change at will), the ``params`` at which every method equals its default."""
+        if self._own_parameters is None:
+            self._own_parameters = inertial_parameters(self.robot)
+        return self._own_parameters.copy()
+
+    def _kernel_of(self, name: str) -> KernelSet:
+        """The kernels that hold ``name``: this model's own, else the parametric module's."""
+        if name in self.kernels:
+            return self.kernels
+        if name in self.parametric_kernels:
+            return self.parametric_kernels
+        raise KeyError(f"no kernel {name!r} in the model ({sorted(self.kernels)}) or its parametric module "
+                       f"({sorted(self.parametric_kernels)})")  # fmt: skip
+
     def companion(self, template: str | os.PathLike) -> KernelSet:
         """The kernels of ``template`` written around this model's own: a module of numba kernels (with
         ``SIGNATURES``, as the compiler's template has) whose block ``# -- model kernels: fk_1, step_work --``
         ... ``# -- end of model kernels --`` stands in for the model kernels it calls
-        (:func:`~mr_gym.symbolic.compiler.generate.companion_source`). It is cached beside the model, keyed by
-        the template's text, so numba caches its kernels on disk too: a program's own fused loops (an
-        environment's whole step) load in a fresh process instead of compiling."""
+        (:func:`~mr_gym.symbolic.compiler.generate.companion_source`). A name the model's own module lacks is
+        taken from its parametric module (:attr:`parametric_kernels`: ``step_work_p``, ``gravity_forces_p_1``,
+        ...), so a fused kernel can step each arm with its own inertial parameters. It is cached beside the
+        model, keyed by the template's text, so numba caches its kernels on disk too: a program's own fused
+        loops (an environment's whole step) load in a fresh process instead of compiling."""
         template = Path(template)
         key = ("companion", str(template.resolve()))
         if key not in self._extra:
             text = template.read_text()
+            modules = {}
             for name in companion_kernels(text):  # compiled and frozen as the model's own, before the companion's
-                self.kernels[name]
+                kernels = self._kernel_of(name)
+                kernels[name]
+                modules[name] = module_name(kernels.path)
             digest = hashlib.sha256(text.encode()).hexdigest()[:12]
             path = self.source_path.with_name(f"{self.source_path.stem}_{template.stem}_{digest}.py")
-            model = module_name(self.source_path)
             module, path = _load_or_build(
                 path,
-                lambda: companion_source(text, model),
+                lambda: companion_source(text, modules),
                 self._progress,
                 f"writing {template.name} around {self.robot.name}'s kernels",
             )
@@ -314,8 +371,38 @@ class CompiledModel:
     def __repr__(self):
         return f"CompiledModel({self.robot.name!r}, n={self.n})"
 
-    def _run(self, name, tail, *args, kernels=None):
-        n = self.n
+    def _params(self, params, batch: int | None) -> np.ndarray:
+        """``params`` as the parametric kernels take it: a float64 C array ``(10 n,)`` for one state (``batch``
+        None), ``(1, 10 n)`` or ``(B, 10 n)`` for a batch of ``B``; ``ValueError`` naming ``params`` else. The
+        kernels check that the entries are finite (:meth:`_ran`)."""
+        k = 10 * self.n
+        try:
+            p = np.require(params, np.float64, ("C", "W"))  # a read-only array is copied, as numba's types ask
+        except (TypeError, ValueError) as e:
+            raise ValueError(
+                f"params must be an array of numbers, the {k} inertial parameters; got {params!r:.200}"
+            ) from e
+        if batch is not None and p.shape == self._pvec:
+            p = p[None]
+        if p.shape != (self._pvec if batch is None else (1, k)) and p.shape != (batch, k):
+            per = "" if batch is None else f", or ({batch}, {k}) for one vector per state of the batch"
+            raise ValueError(
+                f"params must have shape ({k},): the {k // self.n} inertial parameters {PARAMETER_NAMES} of each "
+                f"of the {self.n} links (model.parameters is the robot's own){per}; got shape {p.shape}"
+            )
+        return p
+
+    @staticmethod
+    def _ran(finite: bool, params):
+        """The ``ValueError`` of a parametric kernel that found ``params`` not all finite (and computed nothing)."""
+        if not finite:
+            bad = np.argwhere(~np.isfinite(params))[:10]
+            where = bad[:, 0].tolist() if params.ndim == 1 else f"{[tuple(i) for i in bad.tolist()]} (row, index)"
+            raise ValueError(f"params must be finite; entries {where} are not")
+
+    def _run(self, name, tail, *args, kernels=None, params=None):
+        if params is not None:
+            return self._run_params(name, tail, args, params)
         kernels = kernels or self.kernels
         try:  # fast path, one state of float64 arrays: numba's signature check does the rest
             for a in args:
@@ -327,22 +414,52 @@ class CompiledModel:
                 return out
         except (AttributeError, TypeError):
             pass
-        # float64 C arrays the kernels may take (a read-only array, as Robot.home is, is copied)
-        arrs = [np.require(a, np.float64, ("C", "W")) for a in args]
-        shape = arrs[0].shape
-        if shape == (n,):
-            out = np.empty(tail)
-            kern = kernels[name + "_1"]
-        elif len(shape) == 2 and shape[1] == n:
-            out = np.empty((shape[0], *tail))
-            kern = kernels[name + "_b"]
-        else:
-            raise ValueError(f"{_ARGS[name][0]} must have shape ({n},) or (B, {n}); got {shape}")
-        for a, argname in zip(arrs[1:], _ARGS[name][1:], strict=True):
-            if a.shape != shape:
-                raise ValueError(f"{argname} must have the shape of {_ARGS[name][0]}, {shape}; got {a.shape}")
+        kern, arrs, out = self._checked(name, tail, args, kernels, name)
         kern(*arrs, out)
         return out
+
+    def _run_params(self, name, tail, args, params):
+        """:meth:`_run` of the parametric module's kernel of the quantity ``name``: ``params`` after the state."""
+        try:  # fast path, one state and one vector of float64 arrays, the kernel ready
+            if params.shape == self._pvec:
+                for a in args:
+                    if a.shape != self._vec:
+                        break
+                else:
+                    out = np.empty(tail)
+                    if self._one_p[name](*args, params, out):
+                        return out
+                    self._ran(False, params)
+        except (AttributeError, TypeError, KeyError):
+            pass
+        kern, arrs, out = self._checked(name, tail, args, self.parametric_kernels, name + "_p")
+        one = arrs[0].ndim == 1
+        p = self._params(params, None if one else arrs[0].shape[0])
+        self._ran(kern(*arrs, p, out), p)
+        if one:
+            self._one_p[name] = kern
+        return out
+
+    def _checked(self, name, tail, args, kernels, kernel):
+        """The kernel (``kernel + "_1"`` or ``"_b"``) for the arguments ``args`` of the quantity ``name``, the
+        arguments as float64 C arrays the kernels take (a read-only array, as Robot.home is, is copied) and the
+        output array; ``ValueError`` naming an argument of a wrong shape."""
+        n = self.n
+        arrs = [np.require(a, np.float64, ("C", "W")) for a in args]
+        shape = arrs[0].shape
+        names = _ARGS[name]
+        if shape == (n,):
+            out = np.empty(tail)
+            kern = kernels[kernel + "_1"]
+        elif len(shape) == 2 and shape[1] == n:
+            out = np.empty((shape[0], *tail))
+            kern = kernels[kernel + "_b"]
+        else:
+            raise ValueError(f"{names[0]} must have shape ({n},) or (B, {n}); got {shape}")
+        for a, argname in zip(arrs[1:], names[1:], strict=True):
+            if a.shape != shape:
+                raise ValueError(f"{argname} must have the shape of {names[0]}, {shape}; got {a.shape}")
+        return kern, arrs, out
 
     # ----- kinematics (ch 4, 5)
     def fk(self, q):
@@ -358,9 +475,9 @@ class CompiledModel:
         return self._run("jacobian_body", (6, self.n), q)
 
     # ----- dynamics (ch 8)
-    def mass_matrix(self, q):
+    def mass_matrix(self, q, params=None):
         """``M(q)`` (ch 8, eq 8.55), compiled from Newton-Euler's columns (the library's ``MassMatrix``): ``(n, n)``."""
-        return self._run("mass_matrix", (self.n, self.n), q)
+        return self._run("mass_matrix", (self.n, self.n), q, params=params)
 
     def christoffel(self, q):
         """Christoffel symbols ``Gamma[i, j, k]`` of ``M`` (ch 8, eq 8.9): ``(n, n, n)``."""
@@ -374,48 +491,66 @@ class CompiledModel:
             raise ValueError(f"qd must have the shape of q; got {qd.shape}")
         return np.einsum("...ijk,...k->...ij", G, qd)
 
-    def velocity_forces(self, q, qd):
+    def velocity_forces(self, q, qd, params=None):
         """Coriolis and centripetal torques ``c(q, qd) = C(q, qd) qd`` (by Newton-Euler): ``(n,)``."""
-        return self._run("velocity_forces", (self.n,), q, qd)
+        return self._run("velocity_forces", (self.n,), q, qd, params=params)
 
-    def bias_forces(self, q, qd):
+    def bias_forces(self, q, qd, params=None):
         """``h(q, qd) = c(q, qd) + g(q)``, pinocchio's ``nonLinearEffects`` (by Newton-Euler): ``(n,)``."""
-        return self._run("bias_forces", (self.n,), q, qd)
+        return self._run("bias_forces", (self.n,), q, qd, params=params)
 
-    def gravity_forces(self, q):
-        """``g(q) = dU/dq`` (ch 8): ``(n,)``."""
-        return self._run("gravity_forces", (self.n,), q)
+    def gravity_forces(self, q, params=None):
+        """``g(q) = dU/dq`` (ch 8; with ``params``, Newton-Euler's torques at rest): ``(n,)``."""
+        return self._run("gravity_forces", (self.n,), q, params=params)
 
-    def potential_energy(self, q):
-        """``U(q)``: a float, or ``(B,)``."""
-        out = self._run("potential_energy", (1,), q)
+    def potential_energy(self, q, params=None):
+        """``U(q) = -g . sum_i m_i p_i(q)``, ``p_i`` link ``i``'s centre of mass: a float, or ``(B,)``."""
+        out = self._run("potential_energy", (1,), q, params=params)
         return float(out[0]) if out.ndim == 1 else out[:, 0]
 
-    def kinetic_energy(self, q, qd):
+    def kinetic_energy(self, q, qd, params=None):
         """``K = 1/2 qd^T M(q) qd`` (ch 8, eq 8.54): a float, or ``(B,)``."""
         qd = np.asarray(qd, dtype=float)
-        K = 0.5 * np.einsum("...i,...ij,...j->...", qd, self.mass_matrix(q), qd)
+        K = 0.5 * np.einsum("...i,...ij,...j->...", qd, self.mass_matrix(q, params), qd)
         return float(K) if np.ndim(K) == 0 else K
 
-    def inverse_dynamics(self, q, qd, qdd):
+    def inverse_dynamics(self, q, qd, qdd, params=None):
         """``tau = M(q) qdd + c(q, qd) + g(q)`` (ch 8, eq 8.1): ``(n,)``."""
-        return self._run("inverse_dynamics", (self.n,), q, qd, qdd)
+        return self._run("inverse_dynamics", (self.n,), q, qd, qdd, params=params)
 
-    def forward_dynamics(self, q, qd, tau):
+    def regressor(self, q, qd, qdd):
+        """The joint-torque regressor ``Y(q, qd, qdd)``, ``tau = Y pi`` for the ``10 n`` inertial parameters
+        ``pi`` (ch 8.4; pinocchio's ``computeJointTorqueRegressor``, in the link frames of ``Robot.Mlist``):
+        ``(n, 10 n)``, a batch ``(B, n, 10 n)``. ``Y @ model.parameters`` is :meth:`inverse_dynamics`."""
+        return self._run("regressor", (self.n, 10 * self.n), q, qd, qdd, kernels=self._part("regressor"))
+
+    def forward_dynamics(self, q, qd, tau, params=None):
         """``qdd = M(q)^{-1} (tau - c(q, qd) - g(q))`` (ch 8.3.3), by Cholesky: ``(n,)``.
 
-        A non-positive-definite ``M`` (never, for a valid robot) would give NaN.
+        A non-positive-definite ``M`` (never, for a valid robot; possible for made-up ``params``) gives NaN.
         """
-        return self._run("forward_dynamics", (self.n,), q, qd, tau)
+        return self._run("forward_dynamics", (self.n,), q, qd, tau, params=params)
 
-    def step(self, q, qd, tau, dt: float, substeps: int = 1, method: str = "rk4", inplace: bool = False, damping=None):
+    def step(
+        self,
+        q,
+        qd,
+        tau,
+        dt: float,
+        substeps: int = 1,
+        method: str = "rk4",
+        inplace: bool = False,
+        damping=None,
+        params=None,
+    ):
         """Integrate ``M(q) qdd = tau - c(q, qd) - g(q) - B qd`` for ``dt`` seconds under constant ``tau``.
 
         ``method``: ``"rk4"`` (classical Runge-Kutta, 4th order) or ``"euler"``
         (semi-implicit: velocity first, then position; 1st order, one dynamics
         evaluation per substep). ``damping``: the joints' viscous friction ``B =
         diag(damping)`` (default none), evaluated at every RK4 stage and
-        implicit in semi-implicit Euler (stable for any damping). Returns new
+        implicit in semi-implicit Euler (stable for any damping). ``params``: the
+        inertial parameters (the class docstring). Returns new
         ``(q, qd)``; with ``inplace=True`` the float64 C-contiguous arrays ``q``
         and ``qd`` are advanced in place (and returned), which simulators use
         to avoid copies.
@@ -443,8 +578,13 @@ class CompiledModel:
         b = np.zeros(self.n) if damping is None else np.array(np.broadcast_to(damping, (self.n,)), dtype=np.float64)
         if not (np.all(np.isfinite(b)) and np.all(b >= 0)):
             raise ValueError(f"damping must be finite and non-negative; got {damping!r}")
-        kern = self.kernels["step_1" if q.ndim == 1 else "step_b"]
-        kern(q, qd, tau, b, float(dt), int(substeps), _METHODS[method])
+        one = q.ndim == 1
+        if params is None:
+            self.kernels["step_1" if one else "step_b"](q, qd, tau, b, float(dt), int(substeps), _METHODS[method])
+        else:
+            p = self._params(params, None if one else q.shape[0])
+            kern = self.parametric_kernels["step_p_1" if one else "step_p_b"]
+            self._ran(kern(q, qd, tau, b, p, float(dt), int(substeps), _METHODS[method]), p)  # q, qd untouched if not
         return q, qd
 
 

@@ -94,20 +94,35 @@ def _arr(rank):
     return "float64[" + ", ".join([":"] * (rank - 1) + ["::1"]) + "]"
 
 
-def kernel_source(name, inputs, out_rank, lines) -> str:
-    """Source of ``name_1`` (one state) around the body ``lines``, and ``name_b`` (a loop over a batch)."""
+def kernel_source(name, inputs, out_rank, lines, shared=()) -> str:
+    """Source of ``name_1`` (one state) around the body ``lines``, and ``name_b`` (a loop over a batch).
+
+    The inputs named in ``shared`` (a parametric model's ``params``) may hold one row for every state of the
+    batch (shape ``(1, k)``) or one row per state (``(B, k)``); a kernel that takes them returns whether they are
+    all finite (``all_finite``, the parametric template's), computing nothing for a row that is not."""
+    checked = [a for a in inputs if a in shared]
     one = ", ".join(["float64[::1]"] * len(inputs) + [_arr(out_rank)])
     many = ", ".join(["float64[:, ::1]"] * len(inputs) + [_arr(out_rank + 1)])
-    args = ", ".join(f"{a}[b]" for a in inputs)
+    args = ", ".join(f"{a}[0 if {a}.shape[0] == 1 else b]" if a in shared else f"{a}[b]" for a in inputs)
+    if not checked:
+        ret, first, last, call = "void", [], [], [f"        {name}_1({args}, out[b])"]
+    else:
+        test = " and ".join(f"all_finite({a})" for a in checked)
+        ret, first, last = "boolean", [f"    if not ({test}):", "        return False"], ["    return True"]
+        call = [f"        if not {name}_1({args}, out[b]):", "            ok = False"]
     src = [
-        f'@kernel("void({one})")',
+        f'@kernel("{ret}({one})")',
         f"def {name}_1({', '.join(inputs)}, out):",
+        *first,
         *lines,
+        *last,
         "",
-        f'@kernel("void({many})")',
+        f'@kernel("{ret}({many})")',
         f"def {name}_b({', '.join(inputs)}, out):",
+        *(["    ok = True"] if checked else []),
         f"    for b in range({inputs[0]}.shape[0]):",
-        f"        {name}_1({args}, out[b])",
+        *call,
+        *(["    return ok"] if checked else []),
         "",
     ]
     return "\n".join(src) + "\n"
