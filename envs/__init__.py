@@ -6,7 +6,8 @@ the native batched environment.
 
 The rooms: :mod:`.physics` (a batch of arms: state, integrator, limits, threads), :mod:`.task` (the task
 base), :mod:`.tasks` (reaching, tracking, their shared sampling), :mod:`.env` (the Gymnasium single and
-vector classes around a task), :mod:`.fused` and :mod:`.kernels` (the numba kernels), :mod:`.baselines`
+vector classes around a task), :mod:`.randomization` (domain randomization: ``randomize=``), :mod:`.fused`,
+:mod:`.fused_random` and :mod:`.kernels` (the numba kernels), :mod:`.baselines`
 (model-based controllers), :mod:`.training` (SB3 training runs), :mod:`.cli` (the ``mr-gym`` command).
 """
 
@@ -17,6 +18,7 @@ from mr_gym.registry import ALL_IDS, ENV_IDS, MAX_EPISODE_STEPS, TABLE, TABLE_DA
 from .env import ArmEnv, ArmVectorEnv
 from .layout import ObsLayout
 from .physics import ArmPhysics
+from .randomization import Randomization
 from .sim import SimSpec
 from .task import ArmTask
 from .tasks import (
@@ -41,6 +43,7 @@ __all__ = [
     "GoalReachEnv",
     "GoalReachVectorEnv",
     "ObsLayout",
+    "Randomization",
     "ReachEnv",
     "ReachVectorEnv",
     "SimSpec",

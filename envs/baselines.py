@@ -140,13 +140,27 @@ class ResolvedRateReacher:
 
 
 class ComputedTorqueTracker:
-    """Computed-torque PID tracking for :class:`mr_gym.envs.TorqueTrackEnv` (ch 11.4)."""
+    """Computed-torque PID tracking for :class:`mr_gym.envs.TorqueTrackEnv` (ch 11.4).
 
-    def __init__(self, env, kp: float = 100.0, ki: float = 10.0, kd: float = 20.0):
+    Its model of the arm: the env's nominal one (``params=None``, ``damping=None``), or other inertial parameters
+    (``params``: ``10 n``, :func:`~mr_gym.symbolic.inertial_parameters`' order, e.g. identified ones) and joint
+    damping (``damping``: ``n``), or ``"drawn"``: the arm's own, as a randomized env drew them this episode (the
+    true model, for comparison)."""
+
+    def __init__(self, env, kp: float = 100.0, ki: float = 10.0, kd: float = 20.0, params=None, damping=None):
         self.task = env.unwrapped.task
         self.kp, self.ki, self.kd = kp, ki, kd
         self.integral = np.zeros(self.task.physics.n)
         self._t = -1.0
+        self.params, self.damping = params, damping
+
+    def _model(self, name, value):
+        if isinstance(value, str) and value == "drawn":
+            draws = self.task.physics.draws
+            if draws is None:
+                raise ValueError(f"{name}='drawn' needs a randomized env (randomize=...)")
+            return draws.params[0] if name == "params" else draws.damping[0]
+        return value
 
     def __call__(self, obs=None):
         t = self.task.physics
@@ -159,7 +173,9 @@ class ComputedTorqueTracker:
         ed = qd_ref - qd
         self.integral += e * t.dt
         qdd = qdd_ref + self.kp * e + self.ki * self.integral + self.kd * ed
-        tau = t.model.inverse_dynamics(q, qd, qdd) + t.sim.damping * qd  # M qdd + c + g, and the damping
+        params, damping = self._model("params", self.params), self._model("damping", self.damping)
+        b = t.sim.damping if damping is None else damping
+        tau = t.model.inverse_dynamics(q, qd, qdd, params=params) + b * qd  # M qdd + c + g, and the damping
         return _to_action(t, tau)
 
 

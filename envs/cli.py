@@ -2,6 +2,7 @@
 
     mr-gym train --env mr/Reach2R-v0 --algo sac --timesteps 50000 --seed 0 --out runs/reach2r-sac
     mr-gym train --resume runs/reach2r-sac     # after Ctrl-C or a crash: on to the run's total steps
+    mr-gym train --env mr/ReachUR5-v0 --algo ppo --out runs/r --randomize payload_mass=[0,3]   # domain randomization
     mr-gym train --check --env mr/Reach2R-v0 --algo ppo --out runs/x   # check and build everything, write nothing
     mr-gym eval --run runs/reach2r-sac [--episodes 100] [--checkpoint STEPS]
     mr-gym render --run runs/reach2r-sac [--gif runs/reach2r-sac/policy.gif]
@@ -62,6 +63,8 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--hp", action="append", default=[], metavar="KEY=VALUE", help="override a hyperparameter")
     t.add_argument("--env-kwarg", action="append", default=[], metavar="KEY=VALUE",
                    help="an env argument, e.g. gravity_compensation=true")  # fmt: skip
+    t.add_argument("--randomize", action="append", default=[], metavar="FIELD=VALUE",
+                   help="randomize the arm each episode, e.g. payload_mass=[0,3] (docs/environments.md)")  # fmt: skip
     t.add_argument("--eval-episodes", type=int, default=100)
     t.add_argument("--curve-points", type=int, default=20, help="learning-curve evaluations during training")
     t.add_argument("--curve-episodes", type=int, default=100,
@@ -82,6 +85,8 @@ def parser() -> argparse.ArgumentParser:
     z = sub.add_parser("zoo-config", help="write rl-zoo3 hyperparameters (YAML) from the tuned ones")
     z.add_argument("--algo", required=True, help=f"one of {', '.join(ALGORITHMS)}")
     z.add_argument("--out", required=True, help="the YAML file, e.g. ppo.yml")
+    z.add_argument("--randomize", action="append", default=[], metavar="FIELD=VALUE",
+                   help="every entry's env_kwargs randomize the arm, e.g. payload_mass=[0,3]")  # fmt: skip
     sub.add_parser("demo", help="the main job: models, environments, speed")
     return ap
 
@@ -93,13 +98,25 @@ def _options(args) -> TrainOptions:
     )  # fmt: skip
 
 
+def _env_kwargs(args) -> dict:
+    """``--env-kwarg`` items, with the ``--randomize`` items over the fields of its ``randomize`` table."""
+    env_kwargs = parse_pairs(getattr(args, "env_kwarg", []), "--env-kwarg")
+    if args.randomize:
+        given = env_kwargs.get("randomize") or {}
+        if not isinstance(given, dict):
+            raise RunError(f"--env-kwarg randomize must be a table of fields to go with --randomize; got {given!r}")
+        env_kwargs["randomize"] = {**given, **parse_pairs(args.randomize, "--randomize")}
+    return env_kwargs
+
+
 def _run(args) -> None:
     from . import training
 
     if args.cmd == "train" and args.resume:
-        given = [f for f in ("env", "algo", "out") if getattr(args, f) is not None]
-        if given or args.hp or args.env_kwarg:
-            raise RunError(f"--resume continues a run as its config.json says; drop {', '.join(given) or '--hp'}")
+        given = [f"--{f}" for f in ("env", "algo", "out") if getattr(args, f) is not None]
+        given += [f"--{f.replace('_', '-')}" for f in ("hp", "env_kwarg", "randomize") if getattr(args, f)]
+        if given:
+            raise RunError(f"--resume continues a run as its config.json says; drop {', '.join(given)}")
         training.resume(args.resume, _options(args), check=args.check)
         if args.check:
             print(f"mr-gym: --resume {args.resume} checked; nothing written")
@@ -109,7 +126,7 @@ def _run(args) -> None:
             raise RunError(f"train needs {', '.join(missing)} (or --resume RUN)")
         config = RunConfig.tuned(
             args.env, args.algo, overrides=parse_pairs(args.hp, "--hp"), timesteps=args.timesteps, seed=args.seed,
-            n_envs=args.n_envs, env_kwargs=parse_pairs(args.env_kwarg, "--env-kwarg"),
+            n_envs=args.n_envs, env_kwargs=_env_kwargs(args),
         )  # fmt: skip
         training.train(config, args.out, _options(args), check=args.check)
         if args.check:
@@ -123,7 +140,7 @@ def _run(args) -> None:
     elif args.cmd == "zoo-config":
         from .training.zoo import write_zoo_config
 
-        print(f"wrote {write_zoo_config(args.algo, args.out)}")
+        print(f"wrote {write_zoo_config(args.algo, args.out, _env_kwargs(args))}")
     else:
         from mr_gym.demo import main as demo
 

@@ -2,7 +2,9 @@
 
 Both step the same :class:`~mr_gym.envs.task.ArmTask` code: the single environment is a task with ``B = 1``,
 the vector environment the same task with ``B = num_envs``, so the two cannot drift apart, and the vector env
-equals ``num_envs`` single envs step for step.
+equals ``num_envs`` single envs step for step. Randomized arms (``randomize=``) report what they drew at each
+reset in ``info["parameters"]`` (:meth:`~mr_gym.envs.randomization.ArmDraws.parameters`): a single env's reset
+info, a vector env's for the sub-envs that reset (its masks as ``SyncVectorEnv`` sets them).
 """
 
 from __future__ import annotations
@@ -75,7 +77,10 @@ class ArmEnv(_Frames, gym.Env):
         self.task.reset([0], [self.np_random], options)
         if self.render_mode == "human":
             self.render()
-        return self._obs(), self.task.info(0)
+        info = self.task.info(0)
+        if self.task.physics.draws is not None:
+            info["parameters"] = self.task.physics.draws.parameters(0)
+        return self._obs(), info
 
     def step(self, action):
         reward, terminated = self.task.step(action)
@@ -178,7 +183,7 @@ class ArmVectorEnv(_Frames, VectorEnv):
                 if seeds[i] is not None:
                     self._rngs[i] = seeding.np_random(int(seeds[i]))[0]
         self._reset_arms(np.flatnonzero(mask), options or None)
-        return self.task.observe(), self._vector_info(self.task.info(), mask)
+        return self.task.observe(), self._with_parameters(self._vector_info(self.task.info(), mask), mask)
 
     def step(self, actions):
         mode = self.autoreset_mode
@@ -207,6 +212,10 @@ class ArmVectorEnv(_Frames, VectorEnv):
             self._ended = ended
         info = self._vector_info(self.task.info(), np.ones(self.num_envs, bool))
         info.update(final)
+        if restart is not None and restart.any():
+            self._with_parameters(info, restart)
+        elif mode is AutoresetMode.SAME_STEP and ended.any():
+            self._with_parameters(info, ended)
         return self.task.observe(), reward, terminated, truncated, info
 
     def _final(self, ended) -> dict:
@@ -222,14 +231,22 @@ class ArmVectorEnv(_Frames, VectorEnv):
             "_final_info": ended.copy(),
         }
 
-    @staticmethod
-    def _vector_info(info, mask) -> dict:
-        """Gymnasium's vector info: each key's array beside a ``_key`` mask of the sub-envs it holds for."""
+    @classmethod
+    def _vector_info(cls, info, mask) -> dict:
+        """Gymnasium's vector info: each key's array beside a ``_key`` mask of the sub-envs it holds for (a dict
+        of arrays: the same inside, as ``SyncVectorEnv`` nests a sub-env's dict)."""
         out = {}
         for k, v in info.items():
-            out[k] = v
+            out[k] = cls._vector_info(v, mask) if isinstance(v, dict) else v
             out[f"_{k}"] = mask & (v != "") if k == "reason" else mask.copy()
         return out
+
+    def _with_parameters(self, info, mask) -> dict:
+        """``info`` with ``info["parameters"]`` of the randomized sub-envs in ``mask`` (the ones that just reset)."""
+        draws = self.task.physics.draws
+        if draws is not None:
+            info.update(self._vector_info({"parameters": draws.parameters()}, mask))
+        return info
 
     def render(self):
         """One ``uint8`` frame a sub-env (a tuple, as ``SyncVectorEnv`` returns), with ``render_mode="rgb_array"``."""

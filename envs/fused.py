@@ -47,14 +47,21 @@ def gravity_forces_1(q, out):
 SIGNATURES = {}  # name -> numba signature; compiled on first use, loaded from numba's cache afterwards
 
 
-def kernel(signature, parallel=False):
-    """Register ``fn`` under its numba ``signature``; a cached, GIL-free ``njit`` (``parallel`` for ``prange``)."""
+def kernels_into(signatures: dict):
+    """The decorator ``kernel(signature, parallel=False)`` that registers ``fn`` in ``signatures`` under its numba
+    ``signature``: a cached, GIL-free ``njit`` (``parallel`` for ``prange``). Each companion template has one."""
 
-    def register(fn):
-        SIGNATURES[fn.__name__] = signature
-        return njit(cache=True, nogil=True, parallel=parallel)(fn)
+    def kernel(signature, parallel=False):
+        def register(fn):
+            signatures[fn.__name__] = signature
+            return njit(cache=True, nogil=True, parallel=parallel)(fn)
 
-    return register
+        return register
+
+    return kernel
+
+
+kernel = kernels_into(SIGNATURES)
 
 
 _ARMS = (
@@ -83,6 +90,28 @@ def stops(q, qd, wrap, q_lim):
             qd[j] = min(qd[j], 0.0)
             hit = True
     return hit
+
+
+@njit(cache=True, nogil=True)
+def limit_speeds(q, qd, b, qd_lim):
+    """Arm ``b``'s speeds limited to ``qd_lim`` after its control step; whether its state is finite."""
+    finite = True
+    for j in range(q.shape[1]):
+        qd[b, j] = min(qd_lim[j], max(-qd_lim[j], qd[b, j]))
+        finite = finite and math.isfinite(q[b, j]) and math.isfinite(qd[b, j])
+    return finite
+
+
+@njit(cache=True, nogil=True)
+def restore_or_wrap(q, qd, b, q0, qd0, wrap, finite):
+    """Arm ``b``'s state restored to ``(q0, qd0)`` if it is not ``finite``; its wrapping joints wrapped into
+    [-pi, pi)."""
+    for j in range(q.shape[1]):
+        if not finite:
+            q[b, j] = q0[j]
+            qd[b, j] = qd0[j]
+        if wrap[j]:
+            q[b, j] = wrap_angle(q[b, j])
 
 
 @njit(cache=True, nogil=True)
@@ -116,18 +145,10 @@ def arms(lo, hi, q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim, dt, substeps, 
                     tau[j] = a[b, j] * tau_lim[j] + g[j]
                 step_work(q[b], qd[b], tau, damping, h, 1, method, Mw, work)
                 hit = stops(q[b], qd[b], wrap, q_lim) or hit
-        finite = True
-        for j in range(n):
-            qd[b, j] = min(qd_lim[j], max(-qd_lim[j], qd[b, j]))
-            finite = finite and math.isfinite(q[b, j]) and math.isfinite(qd[b, j])
+        finite = limit_speeds(q, qd, b, qd_lim)
         unstable[b] = not finite
         at_limit[b] = hit and finite
-        for j in range(n):
-            if not finite:
-                q[b, j] = q0[j]
-                qd[b, j] = qd0[j]
-            if wrap[j]:
-                q[b, j] = wrap_angle(q[b, j])
+        restore_or_wrap(q, qd, b, q0, qd0, wrap, finite)
 
 
 @njit(cache=True, nogil=True)

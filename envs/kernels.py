@@ -1,15 +1,18 @@
-"""The robot-independent numba kernels of the tasks: the quintic time scaling and the tracking task's
-observations and rewards (the kernels that call a robot's model are in :mod:`mr_gym.envs.fused`)."""
+"""The robot-independent numba kernels of the tasks: the quintic time scaling, the tracking task's
+observations and rewards, and the observation noise of randomized arms (the kernels that call a robot's model
+are in :mod:`mr_gym.envs.fused` and :mod:`mr_gym.envs.fused_random`)."""
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from mr_gym.symbolic.jit.angles import wrap_angle
+from mr_gym.symbolic.jit.pcg64 import pcg64_double, pcg64_seed
 
-__all__ = ["quintic", "track"]
+__all__ = ["add_noise", "fill_normal", "quintic", "restart_noise", "track"]
 
 
 @njit(cache=True, nogil=True)
@@ -60,3 +63,81 @@ def track(
         out[b, 2] = r_track
         out[b, 3] = -ctrl_cost * a2
         out[b, 4] = 1.0 if emax < threshold else 0.0
+
+
+def _ziggurat(layers: int = 256, r: float = 3.6541528853610088, v: float = 0.00492867323399):
+    """The ziggurat of the standard normal density ``f(x) = exp(-x^2 / 2)`` (Marsaglia and Tsang, 2000): ``layers``
+    strips of area ``v`` each, the base strip's edge at ``r``. Returns ``(X, K, F)``: each strip's right edge
+    ``X[i]`` (the base's ``v / f(r)``), the share ``K[i] = X[i - 1] / X[i]`` of it that lies under the curve for
+    every height (the base's ``r f(r) / v``; the top strip's 0) and ``F[i] = f(X[i])`` (``F[0] = f(0) = 1``, the
+    top strip's upper edge)."""
+    X, K, F = np.zeros(layers), np.zeros(layers), np.zeros(layers)
+    f = math.exp(-0.5 * r * r)
+    X[0], X[-1], K[0], F[0], F[-1] = v / f, r, r * f / v, 1.0, f
+    for i in range(layers - 2, 0, -1):  # each strip's left edge from the one below: v = x_i (f(x_{i-1}) - f(x_i))
+        X[i] = math.sqrt(-2.0 * math.log(v / X[i + 1] + math.exp(-0.5 * X[i + 1] ** 2)))
+        K[i + 1] = X[i] / X[i + 1]
+        F[i] = math.exp(-0.5 * X[i] ** 2)
+    return X, K, F
+
+
+_X, _K, _F = _ziggurat()
+_R = _X[-1]
+
+
+@njit(cache=True, nogil=True)
+def _beyond_the_core(st, i, x):
+    """The ziggurat's rare draws (:func:`fill_normal`): the point ``x`` of strip ``i`` fell outside the strip's
+    part under the curve. A point of a cap is kept if it lies under ``f``; the base strip's tail beyond ``r`` is
+    ``r + E / r`` given ``2 E' > E^2 / r^2`` (``E, E'`` exponential); else a new strip and point are drawn."""
+    while True:
+        if i == 0:
+            while True:
+                x = -math.log1p(-pcg64_double(st)) / _R
+                y = -math.log1p(-pcg64_double(st))
+                if y + y > x * x:
+                    return _R + x
+        if _F[i] + pcg64_double(st) * (_F[i - 1] - _F[i]) < math.exp(-0.5 * x * x):
+            return x
+        u = pcg64_double(st) * 256.0
+        i = int(u)
+        u -= i
+        x = u * _X[i]
+        if u < _K[i]:
+            return x
+
+
+@njit(cache=True, nogil=True)
+def fill_normal(out, std, st):
+    """``out`` = ``std`` times standard normal numbers from the PCG64 stream ``st`` (uint64[4]), by the ziggurat
+    method (Marsaglia and Tsang, 2000; :func:`_ziggurat`): each uniform number picks a sign and a strip (its top 9
+    bits) and a point ``u`` across the strip (the other 44 bits); a point in the strip's part under the curve
+    (``u < K[i]``, 99 % of draws) is the answer, the others go to :func:`_beyond_the_core`."""
+    for k in range(out.shape[0]):
+        u = pcg64_double(st) * 512.0
+        j = int(u)
+        i = j >> 1
+        u -= j
+        x = u * _X[i]
+        if u >= _K[i]:
+            x = _beyond_the_core(st, i, x)
+        out[k] = std * (1.0 - 2.0 * (j & 1)) * x
+
+
+@njit(cache=True, nogil=True)
+def restart_noise(idx, words, std, noise, streams):
+    """Arms ``idx``: their noise streams seeded from ``words[r]`` (4 uint64 each: a PCG64 seed), then the
+    noise of their first observation drawn (:func:`fill_normal`) if ``std > 0``."""
+    for r in range(idx.shape[0]):
+        b = idx[r]
+        pcg64_seed(words[r], streams[b])
+        if std > 0.0:
+            fill_normal(noise[b], std, streams[b])
+
+
+@njit(cache=True, nogil=True)
+def add_noise(obs, noise, low, high):
+    """``obs += noise``, each entry then clipped into ``[low, high]`` (the observation space's bounds)."""
+    for b in range(obs.shape[0]):
+        for k in range(obs.shape[1]):
+            obs[b, k] = min(high[k], max(low[k], obs[b, k] + noise[b, k]))

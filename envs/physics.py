@@ -13,7 +13,10 @@ robot's ``qd_limits`` (a speed limiter, as real controllers have), which also bo
 Velocity control (``control="velocity"``) is kinematic: ``q += qd dt`` with ``qd = action * qd_limits``.
 
 The whole step runs in the fused kernels of :mod:`mr_gym.envs.fused`, written around the robot's own model
-kernels and cached on disk beside them, so a fresh process loads them instead of compiling.
+kernels and cached on disk beside them, so a fresh process loads them instead of compiling. With ``randomize=``
+(a :class:`~mr_gym.envs.randomization.Randomization`) each arm draws its own physical parameters at every reset
+(:attr:`ArmPhysics.draws`) and steps in the kernels of :mod:`mr_gym.envs.fused_random`; the nominal arrays
+(:attr:`ArmPhysics.damping`, :attr:`ArmPhysics.tau_limits`, the compiled model) stay what the controllers read.
 """
 
 from __future__ import annotations
@@ -33,12 +36,15 @@ from mr_gym.symbolic.compiler.cache import read_trusted, write_atomic
 from mr_gym.symbolic.jit.threads import ThreadChoice, on_threads, thread_candidates, usable_cpus
 from mr_gym.symbolic.robots import Robot
 
+from .randomization import ArmDraws, Randomization
 from .sim import SimSpec
 
-__all__ = ["FUSED", "PARALLEL_MIN_BATCH", "UNSTABLE", "ArmPhysics", "resolve_robot"]
+__all__ = ["FUSED", "FUSED_RANDOM", "PARALLEL_MIN_BATCH", "UNSTABLE", "ArmPhysics", "resolve_robot"]
 
 #: the template of the fused step kernels, cached per robot beside its model
 FUSED = Path(__file__).with_name("fused.py")
+#: the template of the randomized arms' step kernels
+FUSED_RANDOM = Path(__file__).with_name("fused_random.py")
 #: batches at least this large are split across the CPU's threads
 PARALLEL_MIN_BATCH = 64
 UNSTABLE = "unstable: the integration left the finite numbers; the last finite state is kept"
@@ -70,7 +76,9 @@ class ArmPhysics:
     ``sim`` (or its fields ``dt``, ``substeps``, ``integrator``, ``damping`` one by one; unset fields come
     from the robot) says how they are integrated; ``threads`` fixes the thread count of the batched
     kernels (left out or ``"auto"``, each kernel chooses from its own timings: :attr:`thread_choices`; training
-    runs pass 1, see :mod:`mr_gym.envs.training.vecenv`).
+    runs pass 1, see :mod:`mr_gym.envs.training.vecenv`). ``randomize`` (a
+    :class:`~mr_gym.envs.randomization.Randomization` or a dict of its fields; ``None``: the nominal arm) says
+    what each arm draws at its resets (:attr:`draws`, drawn by the task's ``reset``).
     """
 
     def __init__(
@@ -87,7 +95,9 @@ class ArmPhysics:
         gravity_compensation: bool = False,
         robot_kwargs: dict | None = None,
         threads: int | str | None = None,
+        randomize: Randomization | dict | None = None,
     ):
+        self.randomization = Randomization.from_value(randomize)
         self.robot = resolve_robot(robot, robot_kwargs)
         self.model = compile_model(self.robot, progress=True)
         self.num = int(num)
@@ -128,12 +138,34 @@ class ArmPhysics:
         elif threads is not None:
             check_count("threads", threads, most=numba.config.NUMBA_NUM_THREADS)
         self.requested_threads = threads
-        #: the fused kernels of this robot (:mod:`mr_gym.envs.fused`), loaded from the disk cache
-        self.fused = self.model.companion(FUSED)
         #: name -> the :class:`~mr_gym.symbolic.jit.threads.ThreadChoice` running that batched kernel
         self.thread_choices: dict[str, ThreadChoice] = {}
         self._kernel_of: dict[str, str] = {}  # thread choice name -> fused kernel name
-        self._physics = self.thread_choice("physics", "physics")
+        #: what each arm drew at its last reset (:class:`~mr_gym.envs.randomization.ArmDraws`); ``None``: nominal
+        self.draws = None
+        if self.randomization is not None:
+            self._check_randomization()
+            self.draws = ArmDraws(self.randomization, self.robot, self.num, self._damping, self.tau_limits)
+        self._load_kernels()
+
+    def _load_kernels(self):
+        """The companions' kernels, loaded from the disk cache: :attr:`fused` (:mod:`mr_gym.envs.fused`), and for
+        randomized arms ``fused_random`` (:data:`FUSED_RANDOM`); and the physics' thread choice."""
+        #: the fused kernels of this robot (:mod:`mr_gym.envs.fused`)
+        self.fused = self.model.companion(FUSED)
+        if self.draws is None:
+            self._physics = self.thread_choice("physics", "physics")
+        else:
+            self.fused_random = self.model.companion(FUSED_RANDOM)
+            self._physics = self.thread_choice("physics", "physics_random")
+
+    def _check_randomization(self):
+        """What this physics cannot randomize is refused when it is built, naming the field."""
+        r = self.randomization
+        if self.sim.integrator == "rk4" and r.friction[1] > 0:
+            raise ValueError("randomize: friction needs integrator='euler' (which treats it implicitly); got 'rk4'")
+        if self.sim.integrator == "rk4" and r.damping_scale[1] > 1 and np.any(self.sim.damping > 0):
+            self._check_explicit_damping(r.damping_scale[1])
 
     def thread_choice(self, name: str, kernel: str) -> ThreadChoice:
         """The fused kernel ``kernel`` (``<kernel>_serial`` / ``<kernel>_parallel``), as :attr:`thread_choices`
@@ -152,9 +184,9 @@ class ArmPhysics:
             # passive policy (no spin) cost a batch of 256 arms 60 % of its rate (docs/reliability.md). An OpenMP
             # runtime reads it when it starts: numba's here (and torch's, if imported after); a user's value is kept
             os.environ.setdefault("GOMP_SPINCOUNT", str(OPENMP_SPINS))
+        kernels = self.fused_random if kernel.endswith("_random") else self.fused
         builds = {
-            k: on_threads(self.fused[f"{kernel}_parallel"], k) if k > 1 else self.fused[f"{kernel}_serial"]
-            for k in counts
+            k: on_threads(kernels[f"{kernel}_parallel"], k) if k > 1 else kernels[f"{kernel}_serial"] for k in counts
         }
         if len(builds) > 1:  # a choice to make: start from the one made before
             key = f"{kernel} B={self.num} cpus={max(counts)}"
@@ -190,32 +222,33 @@ class ArmPhysics:
     # the compiled kernels are not state: a copy (pickle, deepcopy, a subprocess) loads them again from the cache
     def __getstate__(self):
         d = self.__dict__.copy()
-        for k in ("fused", "thread_choices", "_physics"):
-            del d[k]
+        for k in ("fused", "fused_random", "thread_choices", "_physics"):
+            d.pop(k, None)
         return d
 
     def __setstate__(self, state):
         self.__dict__.update(state)
-        self.fused = self.model.companion(FUSED)
         self.thread_choices = {}
+        self._load_kernels()
         for name, kernel in list(self._kernel_of.items()):
-            self.thread_choice(name, kernel)
-        self._physics = self.thread_choices["physics"]
+            if name != "physics":
+                self.thread_choice(name, kernel)
 
-    def _check_explicit_damping(self):
+    def _check_explicit_damping(self, scale: float = 1.0):
         """RK4 evaluates the damping explicitly: it is stable only while ``h * lambda_max(M^-1 B) < 2.78``. Past
         that the motion would be an artefact of the integrator (the speed limiter would hide the blow-up), so
-        it is refused here; semi-implicit Euler treats damping implicitly and takes any."""
+        it is refused here; semi-implicit Euler treats damping implicitly and takes any. ``scale``: the largest
+        factor randomization multiplies the damping by."""
         import scipy.linalg
 
         lim = np.clip(self.robot.q_limits, -math.pi, math.pi)
         qs = np.random.default_rng(0).uniform(lim[:, 0], lim[:, 1], (64, self.robot.n))
-        B = np.diag(self.sim.damping)
+        B = np.diag(self.sim.damping * scale)
         rate = max(scipy.linalg.eigh(B, M, eigvals_only=True).max() for M in self.model.mass_matrix(qs))
         if self.sim.dt / self.sim.substeps * rate > 2.5:
             need = math.ceil(self.sim.dt * rate / 2.5)
             raise ValueError(
-                f"damping {self.sim.damping.tolist()} is too stiff for integrator='rk4' at a substep of "
+                f"damping {(self.sim.damping * scale).tolist()} is too stiff for integrator='rk4' at a substep of "
                 f"{self.sim.dt / self.sim.substeps:g} s (h * lambda_max(M^-1 B) = {self.sim.dt / self.sim.substeps * rate:.3g} "
                 f"> 2.5); use integrator='euler' (damping implicit) or substeps >= {need}"
             )
@@ -244,11 +277,20 @@ class ArmPhysics:
                 )
         self.a[...] = a
         sim = self.sim
-        bad = self._physics(
-            self.q, self.qd, self.a, self.tau_limits, self.qd_limits, self._damping, self.wrap, self.q_limits,
-            sim.dt, sim.substeps, sim.method, self.control == "velocity", self.gravity_compensation, self.unstable,
-            self.at_limit,
-        )  # fmt: skip
+        if self.draws is None:
+            bad = self._physics(
+                self.q, self.qd, self.a, self.tau_limits, self.qd_limits, self._damping, self.wrap, self.q_limits,
+                sim.dt, sim.substeps, sim.method, self.control == "velocity", self.gravity_compensation,
+                self.unstable, self.at_limit,
+            )  # fmt: skip
+        else:
+            d = self.draws
+            bad = self._physics(
+                self.q, self.qd, self.a, self.tau_limits, d.scale, self.qd_limits, d.damping, d.friction, d.params,
+                d.delay, d.pending, self.wrap, self.q_limits, sim.dt, sim.substeps, sim.method,
+                self.control == "velocity", self.gravity_compensation, d.spec.inertial, self.unstable,
+                self.at_limit, d.spec.obs_noise, d.noise, d.streams,
+            )  # fmt: skip
         if bad:
             raise ValueError(f"action contains NaN or infinite entries ({bad})")
         self.t += sim.dt

@@ -24,12 +24,13 @@ __all__ = ["SB3VecEnv"]
 
 
 def _per_env(info: dict, i: int) -> dict:
-    """Sub-env ``i``'s entries of a Gymnasium vector info (the keys whose ``_key`` mask holds for it)."""
+    """Sub-env ``i``'s entries of a Gymnasium vector info (the keys whose ``_key`` mask holds for it; a nested
+    dict, such as ``parameters``, the same inside)."""
     out = {}
     for k, v in info.items():
         if k.startswith("_") or k in ("final_obs", "final_info") or not info.get(f"_{k}", np.ones(1, bool))[i]:
             continue
-        x = v[i]
+        x = _per_env(v, i) if isinstance(v, dict) else v[i]
         out[k] = x.item() if isinstance(x, np.generic) else x
     return out
 
@@ -88,6 +89,7 @@ class SB3VecEnv(VecEnv):
         done = terminated | truncated
         infos = [_per_env(info, i) for i in range(self.num_envs)]
         for i in np.flatnonzero(done):
+            self.reset_infos[i] = infos[i]  # the new episode's (its draws, if randomized), as DummyVecEnv keeps it
             infos[i] = _per_env(info["final_info"], i)  # the info of the step that ended it
             infos[i]["terminal_observation"] = info["final_obs"][i]
             infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])

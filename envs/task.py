@@ -4,7 +4,9 @@ A task (:class:`ArmTask`) owns the physics of its batch of arms (:class:`~mr_gym
 and adds what the task is: how each episode starts (:meth:`ArmTask.sample`), the observations and rewards
 (:meth:`ArmTask.compute`, in fused kernels writing into preallocated buffers) and the ``reset`` options it
 takes. The tasks themselves are in :mod:`mr_gym.envs.tasks`; the Gymnasium classes around a task are in
-:mod:`mr_gym.envs.env`.
+:mod:`mr_gym.envs.env`. A randomized task (``randomize=``, :mod:`mr_gym.envs.randomization`) draws each arm's
+parameters at its reset, after the task's own draws, and adds each arm's observation noise after :meth:`compute`
+(rewards and infos come from the true state).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import numpy as np
 
 from mr_gym.symbolic.checks import check_number, check_vector
 
+from .kernels import add_noise
 from .physics import UNSTABLE, ArmPhysics
 
 __all__ = ["ArmTask"]
@@ -23,8 +26,8 @@ class ArmTask:
     """A batch of ``num`` arms (:attr:`physics`) and one task on them (subclasses define the task).
 
     Physics arguments (``robot``, ``control``, ``sim`` or its fields, ``gravity_compensation``,
-    ``robot_kwargs``, ``threads``) go to :class:`~mr_gym.envs.physics.ArmPhysics`. Subclasses set ``layout``
-    (an :class:`~mr_gym.envs.layout.ObsLayout`), ``single_observation_space`` and ``info_keys``, and
+    ``robot_kwargs``, ``threads``, ``randomize``) go to :class:`~mr_gym.envs.physics.ArmPhysics`. Subclasses set
+    ``layout`` (an :class:`~mr_gym.envs.layout.ObsLayout`), ``single_observation_space`` and ``info_keys``, and
     implement :meth:`sample` and :meth:`compute`.
     """
 
@@ -59,8 +62,26 @@ class ArmTask:
         return {}
 
     def alloc_obs(self) -> None:
-        """The observation buffer, ``(num, layout.size)`` float32, that :meth:`compute` writes."""
+        """The observation buffer, ``(num, layout.size)`` float32, that :meth:`compute` writes (and, for randomized
+        arms with observation noise, the bounds the noisy observations are clipped into)."""
         self.obs = np.zeros((self.physics.num, self.layout.size), np.float32)
+        draws = self.physics.draws
+        if draws is not None and draws.spec.obs_noise > 0:
+            draws.observe(self.layout.size)
+            box = self.observation_box()
+            self._obs_low, self._obs_high = box.low, box.high
+
+    def observation_box(self) -> gym.spaces.Box:
+        """The flat observation's space (the layout's order): :attr:`single_observation_space` unless a task
+        serves its observations otherwise (a ``Dict``)."""
+        return self.single_observation_space
+
+    def _add_noise(self) -> None:
+        """Each arm's observation noise (drawn by the step kernel, or at its reset) added to ``obs``, clipped into
+        the observation space."""
+        d = self.physics.draws
+        if d is not None and d.spec.obs_noise > 0:
+            add_noise(self.obs, d.noise, self._obs_low, self._obs_high)
 
     def checked_home(self, home):
         """The task's ``home=`` argument: ``None`` (the robot's own home), or ``n`` finite joint values with the
@@ -104,12 +125,16 @@ class ArmTask:
         for i in idx:
             self.physics.restart(i)
             self.sample(i, rngs[i], options)
+        if self.physics.draws is not None:
+            self.physics.draws.draw(idx, rngs)
         self.compute()
+        self._add_noise()
 
     def step(self, action):
         """Advance, then ``(reward (B,), terminated (B,))``; the observations are in ``self.obs``."""
         self.physics.advance(action)
         self.compute()
+        self._add_noise()
         return self.out[:, 0].copy(), self.physics.unstable.copy()
 
     def observe(self):

@@ -65,6 +65,9 @@ class ReachTask(ArmTask):
                 "error": (-2 * R, 2 * R)}  # fmt: skip
 
     def _space(self):
+        return self.observation_box()
+
+    def observation_box(self):
         return self.layout.box(self._bounds())
 
     #: a target's configuration must hold still against gravity with this fraction of the torque limits or less
@@ -130,7 +133,7 @@ class GoalReachTask(ReachTask):
     GOAL_KEYS = {"observation": ("cos_q", "tip"), "achieved_goal": ("tip", "tip"), "desired_goal": ("target", "target")}
 
     def _space(self):
-        flat = self.layout.box(self._bounds())
+        flat = self.observation_box()
         spaces = {}
         for key, (first, last) in self.GOAL_KEYS.items():
             s = self.layout.span(first, last)

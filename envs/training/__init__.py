@@ -31,7 +31,7 @@ from .commands import resume, train, train_command
 from .config import RunConfig, TrainOptions, check_env_kwargs, env_arguments, parse_pairs
 from .errors import RunError, RunInterrupted
 from .evaluation import compare, evaluate_run, render_run
-from .hyperparams import load_hyperparams, tuned_run
+from .hyperparams import load_hyperparams, tuned_env_kwargs, tuned_run
 from .plots import plot_curves
 from .rundir import load_run
 from .vecenv import ENV_THREADS, make_vec_env, training_env_kwargs
@@ -59,5 +59,6 @@ __all__ = [
     "train",
     "train_command",
     "training_env_kwargs",
+    "tuned_env_kwargs",
     "tuned_run",
 ]

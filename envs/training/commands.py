@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 import math
+import re
+import shlex
 import time
 import warnings
 from contextlib import contextmanager
@@ -35,14 +37,33 @@ from .vecenv import run_vec_env
 __all__ = ["resume", "train", "train_command"]
 
 
-def _toml_value(v) -> str:
+def _toml_value(v, top: bool = True) -> str:
+    """``v`` as the TOML value ``parse_pairs`` reads back (a string at the top: its bare text)."""
     if isinstance(v, bool):
         return "true" if v else "false"
-    return v if isinstance(v, str) else json.dumps(v, separators=(",", ":"))  # one shell word each
+    if isinstance(v, dict):
+        return "{" + ",".join(f"{k}={_toml_value(x, False)}" for k, x in v.items()) + "}"
+    if isinstance(v, list):
+        return "[" + ",".join(_toml_value(x, False) for x in v) + "]"
+    if isinstance(v, str):
+        return v if top else json.dumps(v)
+    return json.dumps(v)
+
+
+#: the characters of a plain shell word (a list such as ``[64,64]`` is one, as the printed commands have it)
+_PLAIN = re.compile(r"[\w\[\],.+=:/@%-]*")
+
+
+def _item(flag: str, key: str, value) -> str:
+    """``FLAG KEY=VALUE``, quoted for the shell where it holds a space, a quote, a brace or another character the
+    shell would change (a TOML table or string)."""
+    item = f"{key}={_toml_value(value)}"
+    return f"{flag} {item if _PLAIN.fullmatch(item) else shlex.quote(item)}"
 
 
 def train_command(config: RunConfig | dict, out) -> str:
-    """The ``mr-gym train`` line that reproduces a run's config (overrides of the tuned defaults as ``--hp``)."""
+    """The ``mr-gym train`` line that reproduces a run's config (overrides of the tuned defaults as ``--hp``, the
+    randomization as ``--randomize``)."""
     config = config.to_dict() if isinstance(config, RunConfig) else config
     parts = [f"mr-gym train --env {config['env']} --algo {config['algo']} --timesteps {config['timesteps']}",
              f"--seed {config['seed']} --out {out}"]  # fmt: skip
@@ -51,9 +72,13 @@ def train_command(config: RunConfig | dict, out) -> str:
     registered = json.loads(json.dumps(gym.spec(config["env"]).kwargs))  # tuples as lists, like config.json
     # an env argument equal to the registered default is left out
     env_kwargs = (config.get("env_kwargs") or {}).items()
-    parts += [f"--env-kwarg {k}={_toml_value(v)}" for k, v in env_kwargs if registered.get(k) != v]
+    for k, v in env_kwargs:
+        if k == "randomize" and isinstance(v, dict):
+            parts += [_item("--randomize", field, x) for field, x in v.items()]
+        elif registered.get(k) != v:
+            parts.append(_item("--env-kwarg", k, v))
     defaults = load_hyperparams(config["env"], config["algo"])
-    parts += [f"--hp {k}={_toml_value(v)}" for k, v in config["hyperparams"].items() if defaults.get(k) != v]
+    parts += [_item("--hp", k, v) for k, v in config["hyperparams"].items() if defaults.get(k) != v]
     return " ".join(parts)
 
 

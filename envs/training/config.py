@@ -15,9 +15,10 @@ from dataclasses import fields as dataclass_fields
 import gymnasium as gym
 
 from .. import ALL_IDS
+from ..randomization import Randomization
 from .algorithms import ALGORITHMS
 from .errors import RunError
-from .hyperparams import load_hyperparams, toml_loads, tuned_run
+from .hyperparams import load_hyperparams, toml_loads, tuned_env_kwargs, tuned_run
 from .limits import check_hyperparams, check_run_count, check_together
 
 __all__ = ["RunConfig", "TrainOptions", "check_env_kwargs", "env_arguments", "parse_pairs"]
@@ -100,9 +101,21 @@ def check_env_kwargs(env_id: str, kwargs: dict) -> dict:
 _TYPE_WORDS = {bool: "true or false", float: "a number", int: "a whole number", str: "a string"}
 
 
+def _randomization(value):
+    """``randomize``'s value checked (:meth:`Randomization.from_value`) and kept as plain data (config.json)."""
+    try:
+        r = Randomization.from_value(value)
+    except ValueError as e:
+        raise RunError(str(e)) from None
+    return r.to_dict() if isinstance(value, Randomization) else value
+
+
 def _env_value(env_id: str, key: str, value, allowed: set):
     """One env argument checked against the plain types its hint allows (empty: any value); a number must be
-    finite, ``render_mode`` one of the env's modes."""
+    finite, ``render_mode`` one of the env's modes, ``randomize`` a :class:`~mr_gym.envs.Randomization` or a
+    table of its fields."""
+    if key == "randomize":
+        return _randomization(value)
     if not allowed or (value is None and type(None) in allowed):
         return value
     if bool in allowed and isinstance(value, str) and value.lower() in ("true", "false"):
@@ -156,11 +169,12 @@ class RunConfig:
     @classmethod
     def tuned(cls, env: str, algo: str, *, overrides: dict | None = None, **fields) -> RunConfig:
         """A config with the tuned hyperparameters of ``env`` and ``algo``, and ``overrides`` of them; ``n_envs``
-        and ``timesteps`` left out (or ``None``) are the tuned ones."""
+        and ``timesteps`` left out (or ``None``) are the tuned ones, ``env_kwargs`` go over the table's."""
         cls(env=env, algo=algo)  # the env and algorithm checked before the hyperparameter table is read
         for key, value in tuned_run(env, algo).items():
             if fields.get(key) is None:
                 fields[key] = value
+        fields["env_kwargs"] = {**tuned_env_kwargs(env, algo), **(fields.get("env_kwargs") or {})}
         return cls(env=env, algo=algo, hyperparams=load_hyperparams(env, algo, overrides), **fields)
 
     def to_dict(self) -> dict:

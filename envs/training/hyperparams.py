@@ -1,5 +1,7 @@
 """The tuned hyperparameters of ``hyperparams.toml``, merged: the algorithm's defaults, then the env's preset
-(``preset = "ppo-fast"``: a shared block of ``[presets.NAME]``), then the env's own values.
+(``preset = "ppo-fast"``: a shared block of ``[presets.NAME]``), then the env's own values. A table may hold
+``env_kwargs`` too (``env_kwargs = {randomize = {payload_mass = [0, 3]}}``): the env arguments of its runs
+(:func:`tuned_env_kwargs`), which rl-zoo3's YAML carries as its own ``env_kwargs``.
 
 This is the one reader of the file: ``mr-gym train``, ``mr-gym zoo-config`` and ``examples/cleanrl_ppo.py``
 all take their values from :func:`tuned`.
@@ -11,7 +13,16 @@ from pathlib import Path
 
 from .errors import RunError
 
-__all__ = ["HYPERPARAMS", "RUN_DEFAULTS", "load_hyperparams", "read_table", "toml_loads", "tuned", "tuned_run"]
+__all__ = [
+    "HYPERPARAMS",
+    "RUN_DEFAULTS",
+    "load_hyperparams",
+    "read_table",
+    "toml_loads",
+    "tuned",
+    "tuned_env_kwargs",
+    "tuned_run",
+]
 
 HYPERPARAMS = Path(__file__).resolve().parents[1] / "hyperparams.toml"
 
@@ -52,7 +63,7 @@ def tuned(env_id: str, algo: str, table: dict | None = None) -> dict:
 def load_hyperparams(env_id: str, algo: str, overrides: dict | None = None) -> dict:
     """The algorithm's hyperparameters for ``env_id`` (:func:`tuned`, without how many arms and steps: those are
     :func:`tuned_run`), then ``overrides``."""
-    hp = {k: v for k, v in tuned(env_id, algo).items() if k not in RUN_DEFAULTS}
+    hp = {k: v for k, v in tuned(env_id, algo).items() if k not in RUN_DEFAULTS and k != "env_kwargs"}
     hp.update(overrides or {})
     return hp
 
@@ -62,3 +73,12 @@ def tuned_run(env_id: str, algo: str) -> dict:
     (``hyperparams.toml``; else :data:`RUN_DEFAULTS`)."""
     table = tuned(env_id, algo)
     return {k: int(table.get(k, v)) for k, v in RUN_DEFAULTS.items()}
+
+
+def tuned_env_kwargs(env_id: str, algo: str, table: dict | None = None) -> dict:
+    """The env arguments the table (:func:`read_table` unless given) gives ``algo``'s runs on ``env_id`` (its
+    ``env_kwargs``; else none)."""
+    env_kwargs = tuned(env_id, algo, table).get("env_kwargs", {})
+    if not isinstance(env_kwargs, dict):
+        raise RunError(f"{env_id} {algo}: env_kwargs in hyperparams.toml must be a table; got {env_kwargs!r}")
+    return dict(env_kwargs)
