@@ -17,8 +17,12 @@ from mr_gym.envs import baselines
 from . import (
     dynamics,
     envs_speed,
+    identification,
     ik,
+    parametric,
+    randomization,
     results,
+    robustness,
     scaling,
     training_load,
     training_results,
@@ -56,6 +60,10 @@ def main(argv=None):
     ik_text, iks = ik.run(args.ik_targets)
     scale_text, scale = scaling.run()
     load_text, load = training_load.run()
+    param_text, param = parametric.run()
+    random_text, random = randomization.run()
+    ident_text, ident = identification.run()
+    robust_text, robust = robustness.run(args.episodes)
     blocks = {
         "headline": results.headline(dyn, env, iks, _training(args.training)),
         "dynamics": dyn_text,
@@ -69,7 +77,22 @@ def main(argv=None):
         "ik": ik_text,
         "scaling": scale_text,
         "training_load": load_text,
-        "targets": results.targets(dyn, env, base, iks, scale, threads, warm, load, arms),
+        "parametric": param_text,
+        "randomization": random_text,
+        "identification": ident_text,
+        "robustness": robust_text,
+        "targets": results.targets(
+            dyn,
+            env,
+            base,
+            iks,
+            scale,
+            threads,
+            warm,
+            load,
+            arms,
+            extra=results.parameter_targets(param, random, ident, robust),
+        ),
     }
     blocks = {k: results.block(k, v) for k, v in blocks.items()}
     parts = [
@@ -98,6 +121,14 @@ def main(argv=None):
         blocks["scaling"],
         "## Training beside other work (`python -m benchmarks.training_load`)",
         blocks["training_load"],
+        "## The model as a function of its parameters (`python -m benchmarks.parametric`)",
+        blocks["parametric"],
+        "### Randomized environments (`python -m benchmarks.randomization`)",
+        blocks["randomization"],
+        "### Identification (`python -m benchmarks.identification`)",
+        blocks["identification"],
+        "### Randomized training and identified models on perturbed arms (`python -m benchmarks.robustness`)",
+        blocks["robustness"],
         "## Targets",
         blocks["targets"],
     ]

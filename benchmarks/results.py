@@ -9,6 +9,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
+
 from . import training_results
 from .timing import table
 
@@ -31,6 +33,7 @@ def targets(
     warm: dict,
     load: dict | None = None,
     arms: list[dict] | None = None,
+    extra: list | None = None,
 ) -> str:
     """Each target beside what this run measured."""
     fd = dyn["forward dynamics"]
@@ -90,12 +93,48 @@ def targets(
             ("Panda forward dynamics vs `aba`", "<= 1.0x", panda["fd_us"] / panda["aba_us"], "{:.2f}x"),
             ("Panda batch of 1024 vs `aba`, per state", "<= 0.3x", panda["batch_us"] / panda["aba_us"], "{:.2f}x"),
         ]
+    rows += extra or []
     lines = []
     for name, bound, value, fmt in rows:
         op, limit = bound.split()[0], float(re.sub(r"[^\d.]", "", bound.split()[1]))
         met = value <= limit if op == "<=" else value >= limit
         lines.append([name, bound, fmt.format(value), "yes" if met else "**no**"])
     return table(["target", "bound", "this run", "met"], lines)
+
+
+def parameter_targets(param: dict, random: dict, ident: dict, robust: dict) -> list:
+    """The rows of issue 21's numbers: the parametric model, randomization, identification, robustness."""
+    rows = []
+    for arm in ("ur5", "panda"):
+        p = param.get(arm)
+        if p:
+            rows += [
+                (f"{arm} parametric forward dynamics vs `aba`", "<= 1.0x", p["fd_param_us"] / p["aba_us"], "{:.2f}x"),
+                (f"{arm} parametric batch of 1024, a `params` row per arm, vs `aba` per state", "<= 0.35x",
+                 p["batch_param_us"] / p["aba_us"], "{:.2f}x"),
+                (f"{arm} compiled regressor vs `computeJointTorqueRegressor`", "<= 1.0x",
+                 p["regressor_us"] / p["pin_regressor_us"], "{:.2f}x"),
+                (f"{arm} cold build, parametric vs baked", "<= 1.3x", p["build_ratio"], "{:.2f}x"),
+            ]  # fmt: skip
+    if random:
+        rows.append(("`mr/ReachUR5-v0` x1024, randomization on (every field) vs off", ">= 0.8x", random["ratio"],
+                     "{:.2f}x"))  # fmt: skip
+    if ident:
+        rows += [
+            ("identification, 1 % torque noise: held-out torques vs noise-free", "<= 2 %",
+             100 * ident["held_out_error"], "{:.2f} %"),
+            ("payload identification, UR5, 0.5-3 kg: worst mass error", "<= 2 %",
+             100 * max(ident["payload_errors"].values()), "{:.2f} %"),
+        ]  # fmt: skip
+    randomized = robust.get("mr/ReachUR5-v0 | PPO trained randomized")
+    nominal = robust.get("mr/ReachUR5-v0 | PPO trained nominal")
+    if randomized:
+        rows.append(("PPO ReachUR5 trained randomized, on perturbed arms", ">= 90 %",
+                     100 * float(np.mean(randomized["perturbed"])), "{:.0f} %"))  # fmt: skip
+    if randomized and nominal:
+        rows.append(("... minus the nominally trained policy on the same arms", ">= 1 %",
+                     100 * float(np.mean(randomized["perturbed"]) - np.mean(nominal["perturbed"])), "{:+.0f} %"))  # fmt: skip
+    return rows
 
 
 def headline(dyn: dict, env: dict, iks: dict, training: list[dict] | None = None) -> str:

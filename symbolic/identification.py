@@ -98,7 +98,10 @@ class BaseParameters:
             terms = [(c, self.names[k]) for k, c in enumerate(row) if abs(c) > 10 ** (-digits - 3)]
             lead = [t for t in terms if abs(t[0] - 1) < 1e-12][:1] or terms[:1]
             rest = [t for t in terms if t not in lead]
-            text = lead[0][1] + "".join(f" {'+' if c > 0 else '-'} {abs(c):.{digits}g} {nm}" for c, nm in rest)
+            text = lead[0][1] + "".join(
+                f" {'+' if c > 0 else '-'} " + (nm if abs(abs(c) - 1) < 1e-9 else f"{abs(c):.{digits}g} {nm}")
+                for c, nm in rest
+            )
             out.append(text)
         return out
 
@@ -233,17 +236,20 @@ def differentiate(q, dt: float, window: float = 0.1, order: int = 3):
 class Identification:
     """What :func:`identify` found: ``base`` (the base parameters' values), ``parameters`` (a full 10 n vector
     consistent with them: physically consistent with ``physical=True``, else the base values on their columns and
-    zero elsewhere), ``structure`` (:class:`BaseParameters`) and the fit's RMS torque ``residual``."""
+    zero elsewhere), ``structure`` (:class:`BaseParameters`), the fit's RMS torque ``residual`` and, with
+    ``damping=True``, the joints' viscous ``damping`` (n,), else ``None``."""
 
     base: np.ndarray
     parameters: np.ndarray
     structure: BaseParameters
     residual: float
+    damping: np.ndarray | None = None
 
     def predict(self, model, q, qd, qdd) -> np.ndarray:
-        """The identified model's torques ``(K, n)`` along ``(q, qd, qdd)``."""
+        """The identified model's torques ``(K, n)`` along ``(q, qd, qdd)`` (its damping ``b qd`` included)."""
         W = stacked_regressor(model, q, qd, qdd)[:, self.structure.columns]
-        return (W @ self.base).reshape(len(np.atleast_2d(q)), -1)
+        tau = (W @ self.base).reshape(len(np.atleast_2d(q)), -1)
+        return tau if self.damping is None else tau + self.damping * np.asarray(qd, dtype=float)
 
 
 def _torques(model, tau, K):
@@ -288,7 +294,7 @@ def _log_cholesky_of(pi10) -> np.ndarray:
 
 
 def identify(
-    model, q, qd, qdd, tau, *, physical: bool = False, prior=None, regularization: float = 1e-4
+    model, q, qd, qdd, tau, *, physical: bool = False, damping: bool = False, prior=None, regularization: float = 1e-4
 ) -> Identification:
     """The inertial parameters that best explain torques ``tau`` (K, n) measured along ``(q, qd, qdd)`` (K, n).
 
@@ -297,6 +303,8 @@ def identify(
     parametrisation (positive mass, the inertia's triangle inequality), by nonlinear least squares
     (``scipy.optimize.least_squares``) with a small pull (``regularization``, relative) towards ``prior`` (default
     the robot's own parameters), which fixes what the torques cannot see; its ``base`` is then ``E pi``.
+    ``damping=True`` also fits each joint's viscous friction ``b_i`` (the torques ``tau = Y pi + B qd`` a motor
+    delivers; columns ``diag(qd_k)`` beside the regressor's; kept ``b >= 0`` with ``physical=True``).
     """
     from scipy.optimize import least_squares
 
@@ -304,39 +312,49 @@ def identify(
     y = _torques(model, tau, len(q))
     structure = base_parameters(model)
     W = stacked_regressor(model, q, qd, qdd)
-    Wb = W[:, structure.columns]
-    base = np.linalg.lstsq(Wb, y, rcond=None)[0]
     n = _robot(model).n
+    # viscous friction: torque b_i qd_i on joint i, the columns diag(qd_k) stacked (none without damping=True)
+    D = (qd[:, :, None] * np.eye(n)).reshape(-1, n) if damping else np.zeros((len(y), 0))
+    Wb = np.hstack([W[:, structure.columns], D])
+    x = np.linalg.lstsq(Wb, y, rcond=None)[0]
+    r = structure.count
     if not physical:
         full = np.zeros(10 * n)
-        full[structure.columns] = base
-        return Identification(base, full, structure, float(np.sqrt(np.mean((Wb @ base - y) ** 2))))
+        full[structure.columns] = x[:r]
+        b = x[r:] if damping else None
+        return Identification(x[:r], full, structure, float(np.sqrt(np.mean((Wb @ x - y) ** 2))), b)
     prior = inertial_parameters(_robot(model)) if prior is None else np.asarray(prior, dtype=float)
     if prior.shape != (10 * n,):
         raise ValueError(f"prior must hold the {10 * n} inertial parameters; got shape {prior.shape}")
-    theta0 = np.concatenate([_log_cholesky_of(prior[10 * i : 10 * i + 10]) for i in range(n)])
+    k = D.shape[1]
+    theta0 = np.concatenate(
+        [*(_log_cholesky_of(prior[10 * i : 10 * i + 10]) for i in range(n)), np.sqrt(np.maximum(x[r:], 1e-6))]
+    )
     scale = np.sqrt(regularization) * np.linalg.norm(y) / max(np.linalg.norm(prior), 1e-12)
 
     def params(theta):
         return np.concatenate([_log_cholesky(theta[10 * i : 10 * i + 10]) for i in range(n)])
 
     def residuals(theta):
-        p = params(theta)
-        return np.concatenate([W @ p - y, scale * (p - prior)])
+        p, beta = params(theta), theta[10 * n :]
+        return np.concatenate([W @ p + D @ beta**2 - y, scale * (p - prior)])
 
     def jacobian(theta):  # [W; scale 1] dpi/dtheta, dpi/dtheta block-diagonal (central differences, link by link)
-        D = np.zeros((10 * n, 10 * n))
+        Dp = np.zeros((10 * n, 10 * n))
         for i in range(n):
             th = theta[10 * i : 10 * i + 10]
-            for k in range(10):
+            for j in range(10):
                 e = np.zeros(10)
-                e[k] = 1e-6
-                D[10 * i : 10 * i + 10, 10 * i + k] = (_log_cholesky(th + e) - _log_cholesky(th - e)) / 2e-6
-        return np.vstack([W @ D, scale * D])
+                e[j] = 1e-6
+                Dp[10 * i : 10 * i + 10, 10 * i + j] = (_log_cholesky(th + e) - _log_cholesky(th - e)) / 2e-6
+        top = np.hstack([W @ Dp, D * (2 * theta[10 * n :])])
+        return np.vstack([top, np.hstack([scale * Dp, np.zeros((10 * n, k))])])
 
     fit = least_squares(residuals, theta0, jac=jacobian, method="lm")
     full = params(fit.x)
-    return Identification(structure.of(full), full, structure, float(np.sqrt(np.mean((W @ full - y) ** 2))))
+    b = fit.x[10 * n :] ** 2 if damping else None
+    predicted = W @ full + (D @ b if damping else 0.0)
+    return Identification(structure.of(full), full, structure, float(np.sqrt(np.mean((predicted - y) ** 2))), b)
 
 
 # --------------------------------------------------------------------------- payload

@@ -120,6 +120,29 @@ def test_chapter_10():
     _fails(E.check_exercise_10_2("yes"), "True or False")
 
 
+def test_chapter_11():
+    import pinocchio as pin
+
+    from mr_gym.symbolic import robots
+    from mr_gym.symbolic.robots.interop import to_pinocchio
+
+    r = robots.planar_3r()
+    model, rng = to_pinocchio(r), np.random.default_rng(0)
+    data = model.createData()
+    W = np.vstack([pin.computeJointTorqueRegressor(model, data, rng.uniform(-3, 3, 3), *rng.normal(size=(2, 3)))
+                   for _ in range(60)])  # fmt: skip
+    assert E.check_exercise_11_1(int(np.linalg.matrix_rank(W)))  # pinocchio's rank: 9
+    _fails(E.check_exercise_11_1(30), "every parameter")
+    _fails(E.check_exercise_11_1(12), "combine")
+    _fails(E.check_exercise_11_1(2.5), "whole number")
+    assert E.check_exercise_11_2(1.15) and E.check_exercise_11_2(1.17)
+    _fails(E.check_exercise_11_2(1.5), "within 3 %")
+    _fails(E.check_exercise_11_2(-1.0), "positive")
+    _fails(E.check_exercise_11_2("heavy"), "numbers")
+    t, q, tau = E.mystery_payload_data()
+    assert q.shape == tau.shape == (len(t), 6) and np.all(np.isfinite(tau))
+
+
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
 def test_each_notebook_checks_its_exercises_and_tags_its_solutions(path):
     cells = json.loads(path.read_text())["cells"]

@@ -251,3 +251,19 @@ def test_a_symbolic_robots_parameters_are_its_expressions():
     numeric = robots.planar_2r()
     values = {L1: 1.0, L2: 1.0, m1: 1.0, m2: 1.0}  # planar_2r's own numbers (its M[0, 3] is L1 + L2)
     assert np.allclose(np.array(pi.subs(values), dtype=float).ravel(), inertial_parameters(numeric))
+
+
+@pytest.mark.parametrize("physical", [False, True])
+def test_identify_finds_the_joints_viscous_damping(ur5_trajectories, physical):
+    """Motor torques are ``Y pi + B qd``: with ``damping=True`` the fit finds ``B`` too (within 5 % of the largest)."""
+    r, excite, held_out = ur5_trajectories
+    b_true = np.array([2.0, 1.5, 1.0, 0.4, 0.3, 0.2])
+    q, qd, qdd, tau = _measured(r, r.Glist, excite)
+    tau = tau + b_true * qd
+    result = identify(r, q, qd, qdd, tau, physical=physical, damping=True)
+    assert np.abs(result.damping - b_true).max() < 0.05 * b_true.max()
+    assert identify(r, q, qd, qdd, tau).damping is None
+    _, q2, qd2, qdd2 = held_out.sample(50.0)
+    truth = _library_torques(r, r.Glist, q2, qd2, qdd2) + b_true * qd2
+    err = np.sqrt(np.mean((result.predict(r, q2, qd2, qdd2) - truth) ** 2)) / np.sqrt(np.mean(truth**2))
+    assert err < 0.02

@@ -78,6 +78,11 @@ CHAPTERS = [
     ]),
     ("09_from_equations_to_environments", "From the equations to Gymnasium environments", []),
     ("10_your_own_robot", "Your own robot, from its URDF", []),
+    ("11_identification", "Identification — the inertial parameters from data", [
+        (r"\tau = Y(\theta, \dot\theta, \ddot\theta)\,\pi", "the joint-torque regressor", ["inertial_parameters", "spatial_inertia_from_parameters", "joint_torque_regressor", "stacked_regressor"]),
+        (r"W P = Q R,\quad \pi_b = E\,\pi", "base parameters", ["base_parameters"]),
+        (r"\min_{\pi_b} \lVert W_b\,\pi_b - \tau \rVert^2", "identification", ["excitation_trajectory", "differentiate", "identify", "identify_payload"]),
+    ]),
 ]  # fmt: skip
 
 
@@ -181,10 +186,19 @@ def _public_functions():
     """The names ``import mr_gym.symbolic as S`` offers (each submodule's ``__all__``, the compiler's entry
     points), then ``robots.*``."""
     import mr_gym.symbolic as S
-    from mr_gym.symbolic import config_space, dynamics, ik, kinematics, rigid_motions, robots
+    from mr_gym.symbolic import (
+        config_space,
+        dynamics,
+        identification,
+        ik,
+        kinematics,
+        parameters,
+        rigid_motions,
+        robots,
+    )
 
     names = {"compile_model", "CompiledModel"}
-    for module in (config_space, dynamics, ik, kinematics, rigid_motions):
+    for module in (config_space, dynamics, identification, ik, kinematics, parameters, rigid_motions):
         names.update(module.__all__)
     found = [(name, getattr(S, name)) for name in sorted(names, key=str.lower)]
     public = [n for n in dir(robots) if not n.startswith("_") and callable(getattr(robots, n))

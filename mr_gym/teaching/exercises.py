@@ -30,6 +30,9 @@ __all__ = [
     "check_exercise_9_1",
     "check_exercise_10_1",
     "check_exercise_10_2",
+    "check_exercise_11_1",
+    "check_exercise_11_2",
+    "mystery_payload_data",
 ]
 
 
@@ -305,3 +308,56 @@ def check_exercise_10_2(wraps) -> Verdict:
     if wraps:
         return Verdict(ex, True, "a continuous joint has a full turn of range: its angle is wrapped into [-pi, pi).")
     return Verdict(ex, False, "look at the env's joint limits: a continuous joint has none to stop at.")
+
+
+# --------------------------------------------------------------------------- identification (notebook 11)
+#: the mystery tool's mass (kg) and where its centre of mass sits in the tool frame (m): exercise 11.2
+_MYSTERY = (1.15, (0.0, 0.0, 0.03))
+
+
+def mystery_payload_data(rate: float = 100.0, seed: int = 3):
+    """Exercise 11.2's measurements: ``(t, q, tau)`` of a UR5 carrying a tool of unknown mass along an excitation
+    trajectory (one period at ``rate`` Hz), positions with 1e-5 rad and torques with 1 % Gaussian noise."""
+    ur5 = robots.ur5()
+    model = S.compile_model(ur5, progress=False)
+    traj = S.excitation_trajectory(model, candidates=3, seed=seed)
+    t, q, qd, qdd = traj.sample(rate)
+    mass, com = _MYSTERY
+    T = np.asarray(ur5.Mlist[ur5.n], dtype=float)
+    pi = S.inertial_parameters(ur5)
+    pi[-10:] += S.point_mass_parameters(mass, T[:3, :3] @ np.asarray(com) + T[:3, 3])
+    tau = model.inverse_dynamics(q, qd, qdd, params=pi)
+    rng = np.random.default_rng(seed)
+    return t, q + 1e-5 * rng.normal(size=q.shape), tau + 0.01 * tau.std(axis=0) * rng.normal(size=tau.shape)
+
+
+def check_exercise_11_1(count) -> Verdict:
+    """Identification, exercise 1: the planar 3R arm's number of base parameters."""
+    ex = "11.1"
+    c = _count(count, ex, "a number of base parameters")
+    if isinstance(c, Verdict):
+        return c
+    right = S.base_parameters(robots.planar_3r()).count
+    if c == right:
+        return Verdict(ex, True, f"{right}: each link contributes three combinations the torques can see.")
+    if c == 30:
+        return Verdict(ex, False, "30 is every parameter; a planar arm's torques cannot see most of them.")
+    if c == 12:
+        return Verdict(ex, False, "m, m c_x, m c_y and I_zz a link is 12, but some combine with the next link's.")
+    return Verdict(ex, False, "stack the regressors of many states and count their independent columns.")
+
+
+def check_exercise_11_2(mass) -> Verdict:
+    """Identification, exercise 2: the mystery tool's mass in kg (within 3 %)."""
+    ex = "11.2"
+    if mass is None:
+        return _no_answer(ex, "a mass in kg")
+    m = _array(mass, (), ex, "a mass in kg")
+    if isinstance(m, Verdict):
+        return m
+    right = _MYSTERY[0]
+    if abs(float(m) / right - 1) <= 0.03:
+        return Verdict(ex, True, f"{float(m):.2f} kg; the tool weighs {right} kg.")
+    if float(m) <= 0:
+        return Verdict(ex, False, "a mass is positive: compare the measured torques with the arm's own model.")
+    return Verdict(ex, False, "not within 3 %: filter the positions first (differentiate), then identify_payload.")
