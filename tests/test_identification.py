@@ -267,3 +267,17 @@ def test_identify_finds_the_joints_viscous_damping(ur5_trajectories, physical):
     truth = _library_torques(r, r.Glist, q2, qd2, qdd2) + b_true * qd2
     err = np.sqrt(np.mean((result.predict(r, q2, qd2, qdd2) - truth) ** 2)) / np.sqrt(np.mean(truth**2))
     assert err < 0.02
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_a_compiled_models_base_parameters_are_the_references(name):
+    """``model.base_parameters()`` (the compiled regressor) finds pinocchio's rank and the NumPy reference's
+    combinations: the pivots may differ where columns tie, the identifiable subspace (the row space of ``E``) not."""
+    from mr_gym.symbolic import compile_model
+
+    r = ARMS[name]()
+    compiled = compile_model(r, progress=False).base_parameters()
+    reference = base_parameters(r)
+    assert compiled.count == reference.count == _pinocchio_rank(r, 20 * r.n)
+    both = np.vstack([compiled.E, reference.E])
+    assert np.linalg.matrix_rank(both, tol=1e-6 * np.abs(both).max()) == compiled.count

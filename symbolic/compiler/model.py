@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from ..dynamics import Derivation
+from ..identification import base_parameters
 from ..parameters import PARAMETER_NAMES, inertial_parameters
 from ..robots import Robot
 from .cache import (
@@ -523,6 +524,11 @@ class CompiledModel:
         ``pi`` (ch 8.4; pinocchio's ``computeJointTorqueRegressor``, in the link frames of ``Robot.Mlist``):
         ``(n, 10 n)``, a batch ``(B, n, 10 n)``. ``Y @ model.parameters`` is :meth:`inverse_dynamics`."""
         return self._run("regressor", (self.n, 10 * self.n), q, qd, qdd, kernels=self._part("regressor"))
+
+    def base_parameters(self, samples: int | None = None, seed: int = 0):
+        """The identifiable combinations of the inertial parameters (:func:`~mr_gym.symbolic.base_parameters` of
+        this model's compiled :meth:`regressor`): ``.count``, ``.columns``, ``E`` with ``pi_base = E pi``."""
+        return base_parameters(self, samples=samples, seed=seed)
 
     def forward_dynamics(self, q, qd, tau, params=None):
         """``qdd = M(q)^{-1} (tau - c(q, qd) - g(q))`` (ch 8.3.3), by Cholesky: ``(n,)``.
