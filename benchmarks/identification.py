@@ -27,7 +27,7 @@ PAYLOADS = (0.5, 1.0, 2.0, 3.0)
 def measured(model, traj, pi_true, rng, rate=100.0, noise=0.01):
     """``(q, qd, qdd, tau)`` as a lab records them along ``traj`` (the filter's edges dropped)."""
     _, q, qd, qdd = traj.sample(rate)
-    tau = model.inverse_dynamics(q, qd, qdd, params=pi_true)
+    tau = model.inverse_dynamics(q, qd, qdd, params=pi_true) + model.robot.damping * qd  # motor torques
     tau = tau + noise * tau.std(axis=0) * rng.normal(size=tau.shape)
     qf, qdf, qddf = S.differentiate(q + 1e-5 * rng.normal(size=q.shape), 1 / rate, window=0.1)
     keep = slice(10, -10)
@@ -50,18 +50,18 @@ def run() -> tuple[str, dict]:
     pi_true = m.parameters * (1 + 0.2 * rng.uniform(-1, 1, 10 * ur5.n))
     pi_true[-10:] += S.point_mass_parameters(1.5, tool)
     _, q2, qd2, qdd2 = held_out.sample(50.0)
-    truth = m.inverse_dynamics(q2, qd2, qdd2, params=pi_true)
+    truth = m.inverse_dynamics(q2, qd2, qdd2, params=pi_true) + ur5.damping * qd2
     data = measured(m, excite, pi_true, rng)
     t0 = time.perf_counter()
-    fit = S.identify(m, *data)
+    fit = S.identify(m, *data, damping=True)
     t_fit = time.perf_counter() - t0
-    physical = S.identify(m, *data, physical=True)
+    physical = S.identify(m, *data, physical=True, damping=True)
     res = {
         "base_parameters": fit.structure.count,
         "condition": excite.condition,
         "held_out_error": _rms(fit.predict(m, q2, qd2, qdd2) - truth) / _rms(truth),
         "held_out_error_physical": _rms(physical.predict(m, q2, qd2, qdd2) - truth) / _rms(truth),
-        "held_out_error_nominal": _rms(m.inverse_dynamics(q2, qd2, qdd2) - truth) / _rms(truth),
+        "held_out_error_nominal": _rms(m.inverse_dynamics(q2, qd2, qdd2) + ur5.damping * qd2 - truth) / _rms(truth),
         "seconds_excitation": t_excite,
         "seconds_identify": t_fit,
         "payload_errors": {},
@@ -76,7 +76,7 @@ def run() -> tuple[str, dict]:
         ["base parameters of the UR5 (of 60)", str(res["base_parameters"]), "pinocchio's stacked rank: 36"],
         ["excitation trajectory: condition number of its base regressor", f"{excite.condition:.1f}",
          f"{t_excite:.1f} s to choose (30 candidates)"],
-        ["held-out torques, identified (least squares on the base parameters), 1 % torque noise",
+        ["held-out torques, identified (least squares on the base parameters and damping), 1 % torque noise",
          f"{100 * res['held_out_error']:.2f} % RMS", "target <= 2 %"],
         ["the same, physically consistent (log-Cholesky)", f"{100 * res['held_out_error_physical']:.2f} % RMS",
          "target <= 2 %"],
@@ -86,8 +86,8 @@ def run() -> tuple[str, dict]:
     ]  # fmt: skip
     text = (
         "Simulated measurements of the UR5 (positions with 1e-5 rad noise, differentiated by Savitzky–Golay; "
-        "torques with 1 % noise; the true arm 20 % off its data sheet with a 1.5 kg payload).\n\n"
-        + table(["what", "this run", "note"], rows)
+        "motor torques (the joints' viscous friction included) with 1 % noise; the true arm 20 % off its data sheet with a "
+        "1.5 kg payload).\n\n" + table(["what", "this run", "note"], rows)
     )
     return text, res
 

@@ -86,7 +86,6 @@ class IdentifiedTracker(ComputedTorqueTracker):
         super().__init__(env, **kwargs)
         self.excitation = excitation
         self.rng = np.random.default_rng(seed)
-        self._episode_start = None
 
     def _identify(self):
         p = self.task.physics
@@ -100,7 +99,7 @@ class IdentifiedTracker(ComputedTorqueTracker):
         self.params, self.damping = fit.parameters, fit.damping
 
     def __call__(self, obs=None):
-        if self.task.physics.t[0] <= self._t:  # a new episode: identify its arm first
+        if self.params is None or self.task.physics.t[0] <= self._t:  # a new episode: identify its arm first
             self._identify()
         return super().__call__(obs)
 

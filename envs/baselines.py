@@ -144,8 +144,8 @@ class ComputedTorqueTracker:
 
     Its model of the arm: the env's nominal one (``params=None``, ``damping=None``), or other inertial parameters
     (``params``: ``10 n``, :func:`~mr_gym.symbolic.inertial_parameters`' order, e.g. identified ones) and joint
-    damping (``damping``: ``n``), or ``"drawn"``: the arm's own, as a randomized env drew them this episode (the
-    true model, for comparison)."""
+    damping (``damping``: ``n``), or ``"drawn"``: the arm's own inertias and damping, as a randomized env drew them
+    this episode (the true model, for comparison; a drawn actuator scale or friction it does not know)."""
 
     def __init__(self, env, kp: float = 100.0, ki: float = 10.0, kd: float = 20.0, params=None, damping=None):
         self.task = env.unwrapped.task

@@ -29,7 +29,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from mr_gym.symbolic.parameters import inertial_parameters
+from mr_gym.symbolic.parameters import inertial_parameters, point_mass_parameters
 
 from .kernels import restart_noise
 
@@ -60,6 +60,13 @@ def _range(name: str, value, least: float, most: float, unit: str) -> tuple[floa
     if low < least or high > most:
         raise ValueError(f"randomize: {name} must lie within [{least:g}, {most:g}]{unit}; got {value!r}")
     return low, high
+
+
+def _one(name: str, value, least: float, most: float, unit: str) -> float:
+    """One number within ``[least, most]`` (a field that is a single value, not a range: refused as a pair)."""
+    if isinstance(value, (list, tuple)):
+        raise ValueError(f"randomize: {name} is one number{unit} (the most it can be), not a range; got {value!r}")
+    return _range(name, value, least, most, unit)[0]
 
 
 def _box(name: str, value) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -99,12 +106,12 @@ class Randomization:
         put(self, "payload_mass", _range("payload_mass", self.payload_mass, 0.0, 1e4, " kg"))
         put(self, "payload_offset", _box("payload_offset", self.payload_offset))
         put(self, "mass_scale", _range("mass_scale", self.mass_scale, 1e-3, 1e3, ""))
-        put(self, "com_shift", _range("com_shift", self.com_shift, 0.0, 10.0, " m")[0])
+        put(self, "com_shift", _one("com_shift", self.com_shift, 0.0, 10.0, " m"))
         put(self, "damping_scale", _range("damping_scale", self.damping_scale, 0.0, 1e3, ""))
         put(self, "friction", _range("friction", self.friction, 0.0, 1.0, " (fractions of the torque limits)"))
         put(self, "actuator_scale", _range("actuator_scale", self.actuator_scale, 0.0, 1e3, ""))
-        put(self, "obs_noise", _range("obs_noise", self.obs_noise, 0.0, 1e3, "")[0])
-        put(self, "action_delay", _range("action_delay", self.action_delay, 0.0, 1.0, " (a probability)")[0])
+        put(self, "obs_noise", _one("obs_noise", self.obs_noise, 0.0, 1e3, ""))
+        put(self, "action_delay", _one("action_delay", self.action_delay, 0.0, 1.0, " (a probability)"))
 
     @classmethod
     def from_value(cls, value) -> Randomization | None:
@@ -236,16 +243,14 @@ class ArmDraws:
         ``(R, 3)`` in the tool frame added to the last link (module doc)."""
         pi = mscale[..., None] * self.nominal
         if self.spec.com_shift > 0:
-            m, c = pi[..., 0], pi[..., 1:4] / pi[..., :1]
+            m = pi[..., 0]  # a massless link (a URDF's dummy) has no centre of mass to move: c = 0 there
+            c = np.divide(pi[..., 1:4], pi[..., :1], out=np.zeros_like(pi[..., 1:4]), where=pi[..., :1] > 0)
             I_c = _matrix(pi[..., 4:]) - _point_inertia(m, c)
             c = c + shift
             pi[..., 1:4] = m[..., None] * c
             pi[..., 4:] = _entries(I_c + _point_inertia(m, c))
         p = offset @ self.tool[:3, :3].T + self.tool[:3, 3]  # the payload in the last link's frame {n}
-        last = pi[:, -1]
-        last[:, 0] += payload
-        last[:, 1:4] += payload[:, None] * p
-        last[:, 4:] += _entries(_point_inertia(payload, p))
+        pi[:, -1] += point_mass_parameters(payload, p)
         return pi
 
     def parameters(self, i=None) -> dict:

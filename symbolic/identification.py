@@ -174,7 +174,7 @@ class ExcitationTrajectory:
 
 
 def _fit_limits(traj, robot, margin):
-    """Scale the amplitudes so the motion keeps ``margin`` inside the joint, speed and acceleration limits."""
+    """Scale the amplitudes so the motion keeps ``margin`` inside the joint-angle and speed limits."""
     t = np.linspace(0, traj.period, 400, endpoint=False)
     q, qd, _ = traj(t)
     lim = robot.q_limits
@@ -196,6 +196,14 @@ def excitation_trajectory(
     mid-range and scaled to stay ``margin`` (a fraction) inside the joint-angle and speed limits; the one whose
     base regressor, sampled at ``rate`` Hz over a period, has the smallest condition number (columns scaled to
     unit norm) is returned, with that number as ``condition``."""
+    if isinstance(harmonics, bool) or int(harmonics) != harmonics or harmonics < 1:
+        raise ValueError(f"harmonics must be a whole number of at least 1; got {harmonics!r}")
+    for name, x in (("period", period), ("rate", rate)):
+        if not (np.isfinite(x) and x > 0):
+            raise ValueError(f"{name} must be a positive number; got {x!r}")
+    if not 0 <= margin < 1:
+        raise ValueError(f"margin must be a fraction in [0, 1); got {margin!r}")
+    harmonics = int(harmonics)
     robot = _robot(model)
     n = robot.n
     base = base_parameters(model)
@@ -277,14 +285,25 @@ def _log_cholesky(theta) -> np.ndarray:
     return _pseudo_inertia_to_parameters(U @ U.T)
 
 
-def _log_cholesky_of(pi10) -> np.ndarray:
-    """The inverse of :func:`_log_cholesky` for a physically consistent link (``J`` positive definite)."""
+def _pseudo_inertia(pi10) -> np.ndarray:
+    """The 4x4 pseudo-inertia ``J = [[Sigma, h], [h^T, m]]``, ``Sigma = tr(I_o)/2 1 - I_o``, of ten parameters."""
     m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = pi10
     I = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
     J = np.zeros((4, 4))
     J[:3, :3] = 0.5 * np.trace(I) * np.eye(3) - I
     J[:3, 3] = J[3, :3] = (hx, hy, hz)
     J[3, 3] = m
+    return J
+
+
+def _physical(pi10) -> bool:
+    """Whether a link is physically consistent: its pseudo-inertia positive definite (Wensing et al., 2017)."""
+    return bool(np.linalg.eigvalsh(_pseudo_inertia(pi10)).min() > 0)
+
+
+def _log_cholesky_of(pi10) -> np.ndarray:
+    """The inverse of :func:`_log_cholesky` for a physically consistent link (``J`` positive definite)."""
+    J = _pseudo_inertia(pi10)
     # U upper triangular with U U^T = J: the Cholesky factor of J reversed
     P = np.eye(4)[::-1]
     U = P @ np.linalg.cholesky(P @ J @ P) @ P
@@ -316,6 +335,8 @@ def identify(
     # viscous friction: torque b_i qd_i on joint i, the columns diag(qd_k) stacked (none without damping=True)
     D = (qd[:, :, None] * np.eye(n)).reshape(-1, n) if damping else np.zeros((len(y), 0))
     Wb = np.hstack([W[:, structure.columns], D])
+    if len(y) < Wb.shape[1]:
+        raise ValueError(f"{len(q)} samples give {len(y)} torques, fewer than the {Wb.shape[1]} unknowns: record more")
     x = np.linalg.lstsq(Wb, y, rcond=None)[0]
     r = structure.count
     if not physical:
@@ -327,6 +348,10 @@ def identify(
     if prior.shape != (10 * n,):
         raise ValueError(f"prior must hold the {10 * n} inertial parameters; got shape {prior.shape}")
     k = D.shape[1]
+    for i in range(n):
+        if not _physical(prior[10 * i : 10 * i + 10]):
+            raise ValueError(f"prior: link {i + 1}'s parameters are not physically consistent (its pseudo-inertia is "
+                             "not positive definite: a point mass, a massless link); pass a prior that is")  # fmt: skip
     theta0 = np.concatenate(
         [*(_log_cholesky_of(prior[10 * i : 10 * i + 10]) for i in range(n)), np.sqrt(np.maximum(x[r:], 1e-6))]
     )
@@ -368,27 +393,35 @@ class Payload:
     parameters: np.ndarray
 
 
-def identify_payload(model, q, qd, qdd, tau, *, offset=(0.0, 0.0, 0.0), full: bool = False) -> Payload:
+def identify_payload(model, q, qd, qdd, tau, *, offset=(0.0, 0.0, 0.0), full: bool = False, damping=None) -> Payload:
     """The payload at the tool that explains the torques ``tau`` beyond the known arm's own (``model``'s robot).
 
     The residual torques are linear in the last link's added parameters: ``tau - Y pi = Y_n delta_pi_n``.
     ``full=False``: a point mass at ``offset`` (the tool frame's coordinates, default its origin): one unknown,
     ``delta_pi_n = m pi_point(offset)``, by least squares. ``full=True``: its ten parameters (a full inertia) by
     minimum-norm least squares; the mass and centre of mass read from them (the mass is identifiable on any arm
-    whose last link does not only spin about its own axis)."""
+    whose last link does not only spin about its own axis). ``tau`` are the motor torques, the joints' viscous
+    friction ``B qd`` included: ``damping`` is ``B``'s diagonal (default the robot's own ``damping``; ``0`` for
+    torques without friction)."""
     robot = _robot(model)
     n = robot.n
     q, qd, qdd = _states(model, q, qd, qdd)
     y = _torques(model, tau, len(q))
+    offset = np.asarray(offset, dtype=float)
+    if offset.shape != (3,) or not np.all(np.isfinite(offset)):
+        raise ValueError(f"offset must be a finite point (x, y, z) in the tool frame; got {offset!r}")
+    b = np.broadcast_to(np.asarray(robot.damping if damping is None else damping, dtype=float), (n,))
+    if not np.all(np.isfinite(b)):
+        raise ValueError(f"damping must be finite; got {damping!r}")
     W = stacked_regressor(model, q, qd, qdd)
-    residual = y - W @ inertial_parameters(robot)
+    residual = y - W @ inertial_parameters(robot) - (b * qd).ravel()
     Yn = W[:, 10 * (n - 1) :]
     T_tool = np.asarray(robot.Mlist[n], dtype=float)  # the tool frame in the last link's frame
     if not full:
-        p = T_tool[:3, :3] @ np.asarray(offset, dtype=float) + T_tool[:3, 3]
+        p = T_tool[:3, :3] @ offset + T_tool[:3, 3]
         unit = Yn @ point_mass_parameters(1.0, p)
         mass = float(unit @ residual / (unit @ unit))
-        return Payload(mass, np.asarray(offset, dtype=float), point_mass_parameters(mass, p))
+        return Payload(mass, offset, point_mass_parameters(mass, p))
     delta = np.linalg.lstsq(Yn, residual, rcond=None)[0]
     mass = float(delta[0])
     c_link = delta[1:4] / mass if mass != 0 else np.zeros(3)

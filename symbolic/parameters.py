@@ -157,9 +157,17 @@ def joint_torque_regressor(robot, q, qd, qdd) -> np.ndarray:
     return Y
 
 
-def point_mass_parameters(mass: float, position) -> np.ndarray:
+def point_mass_parameters(mass, position) -> np.ndarray:
     """The ten parameters of a point mass ``mass`` at ``position`` of a frame: ``(m, m p, m [p]^T [p])`` (ch 8:
-    ``I_o = I_c + m [p]^T [p]`` with ``I_c = 0``)."""
+    ``I_o = I_c + m [p]^T [p]`` with ``I_c = 0``). Many at once: masses ``(...,)`` and positions ``(..., 3)`` give
+    ``(..., 10)``."""
+    m = np.asarray(mass, dtype=float)
     p = np.asarray(position, dtype=float)
-    I = mass * (np.dot(p, p) * np.eye(3) - np.outer(p, p))
-    return np.array([mass, *(mass * p), I[0, 0], I[0, 1], I[1, 1], I[0, 2], I[1, 2], I[2, 2]])
+    if p.shape[-1:] != (3,):
+        raise ValueError(f"position must be a point (x, y, z), or (..., 3); got shape {p.shape}")
+    m, p = np.broadcast_arrays(m[..., None], p)
+    m = m[..., 0]
+    pp = np.einsum("...i,...i->...", p, p)
+    I = m[..., None, None] * (pp[..., None, None] * np.eye(3) - p[..., :, None] * p[..., None, :])
+    out = np.concatenate([m[..., None], m[..., None] * p, I[..., [0, 0, 1, 0, 1, 2], [0, 1, 1, 2, 2, 2]]], axis=-1)
+    return out

@@ -220,7 +220,9 @@ def test_identify_payload_finds_the_mass_within_2_percent(ur5_trajectories, mass
     r, excite, _ = ur5_trajectories
     pi_true = inertial_parameters(r)
     pi_true[-10:] += point_mass_parameters(mass, np.asarray(r.Mlist[6])[:3, 3])  # at the tool frame's origin
-    data = _measured(r, _with_parameters(pi_true), excite, seed=int(mass * 10))
+    q, qd, qdd, tau = _measured(r, _with_parameters(pi_true), excite, seed=int(mass * 10))
+    assert identify_payload(r, q, qd, qdd, tau, damping=0.0).mass == pytest.approx(mass, rel=0.02)
+    data = (q, qd, qdd, tau + r.damping * qd)  # motor torques: the joints' viscous friction too (the default)
     assert identify_payload(r, *data).mass == pytest.approx(mass, rel=0.02)
     full = identify_payload(r, *data, full=True)
     assert full.mass == pytest.approx(mass, rel=0.02)
@@ -236,6 +238,19 @@ def test_identification_errors_name_the_argument():
         identify(r, q, q, q, np.zeros((4, 2)))
     with pytest.raises(ValueError, match="qd contains NaN"):
         identify(r, q, np.full((5, 2), np.nan), q, q)
+    with pytest.raises(ValueError, match="fewer than the"):
+        identify(r, q[:2], q[:2], q[:2], q[:2])
+    with pytest.raises(ValueError, match="offset must be"):
+        identify_payload(r, q, q, q, q, offset=(0.0, 0.0))
+    with pytest.raises(ValueError, match="harmonics must be"):
+        excitation_trajectory(r, harmonics=0)
+    with pytest.raises(ValueError, match="period must be"):
+        excitation_trajectory(r, period=-1.0)
+    point = robots.planar_2r(point_mass=True)  # point masses: no pseudo-inertia is positive definite
+    rng = np.random.default_rng(0)
+    Q = rng.normal(size=(20, 2))
+    with pytest.raises(ValueError, match="prior: link 1"):
+        identify(point, Q, Q, Q, Q, physical=True)
 
 
 def test_a_symbolic_robots_parameters_are_its_expressions():

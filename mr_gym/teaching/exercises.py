@@ -317,7 +317,8 @@ _MYSTERY = (1.15, (0.0, 0.0, 0.03))
 
 def mystery_payload_data(rate: float = 100.0, seed: int = 3):
     """Exercise 11.2's measurements: ``(t, q, tau)`` of a UR5 carrying a tool of unknown mass along an excitation
-    trajectory (one period at ``rate`` Hz), positions with 1e-5 rad and torques with 1 % Gaussian noise."""
+    trajectory (one period at ``rate`` Hz), positions with 1e-5 rad and motor torques (the joints' viscous
+    friction included) with 1 % Gaussian noise."""
     ur5 = robots.ur5()
     model = S.compile_model(ur5, progress=False)
     traj = S.excitation_trajectory(model, candidates=3, seed=seed)
@@ -326,7 +327,7 @@ def mystery_payload_data(rate: float = 100.0, seed: int = 3):
     T = np.asarray(ur5.Mlist[ur5.n], dtype=float)
     pi = S.inertial_parameters(ur5)
     pi[-10:] += S.point_mass_parameters(mass, T[:3, :3] @ np.asarray(com) + T[:3, 3])
-    tau = model.inverse_dynamics(q, qd, qdd, params=pi)
+    tau = model.inverse_dynamics(q, qd, qdd, params=pi) + ur5.damping * qd  # motor torques: friction too
     rng = np.random.default_rng(seed)
     return t, q + 1e-5 * rng.normal(size=q.shape), tau + 0.01 * tau.std(axis=0) * rng.normal(size=tau.shape)
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import sys
 import time
 import warnings
@@ -355,7 +356,7 @@ class CompiledModel:
                 kernels = self._kernel_of(name)
                 kernels[name]
                 modules[name] = module_name(kernels.path)
-            digest = hashlib.sha256(text.encode()).hexdigest()[:12]
+            digest = hashlib.sha256(_with_dependencies(text).encode()).hexdigest()[:12]
             path = self.source_path.with_name(f"{self.source_path.stem}_{template.stem}_{digest}.py")
             module, path = _load_or_build(
                 path,
@@ -592,6 +593,22 @@ class CompiledModel:
             kern = self.parametric_kernels["step_p_1" if one else "step_p_b"]
             self._ran(kern(q, qd, tau, b, p, float(dt), int(substeps), _METHODS[method]), p)  # q, qd untouched if not
         return q, qd
+
+
+_PROJECT_IMPORT = re.compile(r"^from (mr_gym(?:\.\w+)+) import", re.M)
+
+
+def _with_dependencies(text: str) -> str:
+    """A companion template's text followed by the text of every mr-gym module it imports from: numba caches a
+    kernel by its own file only, so an edit to a helper it calls must give the companion a new name."""
+    import importlib.util
+
+    parts = [text]
+    for name in sorted(set(_PROJECT_IMPORT.findall(text))):
+        spec = importlib.util.find_spec(name)
+        if spec is not None and spec.origin and spec.origin.endswith(".py"):
+            parts.append(Path(spec.origin).read_text())
+    return "\n".join(parts)
 
 
 def _reopen(robot, cache):
