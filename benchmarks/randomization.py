@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 
 from .rates import steady_rate
+from .robustness import PERTURBED
 from .timing import table
 
 #: every field drawn: the perturbed arms of the randomized-training experiment, and friction, noise and delay
@@ -38,7 +39,7 @@ def rate(env_id: str, num_envs: int, randomize=None, seconds: float = 1.5) -> fl
 
 
 #: the perturbed arms the trained policies are evaluated on (issue 21): payload, link masses, damping
-DYNAMICS = {"payload_mass": [0.0, 3.0], "mass_scale": [0.8, 1.2], "damping_scale": [0.5, 2.0]}
+DYNAMICS = PERTURBED  # payload, link masses, damping: the robustness experiment's arms
 
 
 def run(env_id: str = "mr/ReachUR5-v0", num_envs: int = 1024) -> tuple[str, dict]:

@@ -24,7 +24,7 @@ import gymnasium as gym
 import numpy as np
 
 from mr_gym.registry import ENV_IDS
-from mr_gym.symbolic import vec_to_so3
+from mr_gym.symbolic import vec_to_so3, wrap_angles
 
 from .tasks.track import TrackTask
 
@@ -67,7 +67,7 @@ class ResolvedRateReacher:
         """``q - q0`` (wrapping joints the short way round) and the time it takes at 80 % of the speed limits."""
         t = self.task.physics
         dq = q - q0
-        dq[t.robot.wraps] = np.mod(dq[t.robot.wraps] + np.pi, 2 * np.pi) - np.pi
+        dq[t.robot.wraps] = wrap_angles(dq[t.robot.wraps])
         return dq, float(np.max(np.abs(dq) / (0.8 * t.qd_limits)))
 
     def _solve(self, q, target, tol, iterations):

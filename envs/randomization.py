@@ -137,29 +137,6 @@ class Randomization:
         return self.payload_mass != (0.0, 0.0) or self.mass_scale != (1.0, 1.0) or self.com_shift > 0
 
 
-def _point_inertia(m, c):
-    """``m (c^T c 1 - c c^T)``: the inertia about the origin of a point mass ``m`` at ``c`` (``(..., 3)``), the term
-    of Steiner's theorem (ch 8.2.1)."""
-    c2 = np.einsum("...i,...i->...", c, c)
-    return m[..., None, None] * (c2[..., None, None] * np.eye(3) - c[..., :, None] * c[..., None, :])
-
-
-_SYM = (0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2)  # I_xx, I_xy, I_yy, I_xz, I_yz, I_zz: parameters 4..9
-
-
-def _matrix(v6):
-    """The symmetric ``3x3`` inertias of parameters ``4..9`` (``(..., 6)``)."""
-    out = np.empty((*v6.shape[:-1], 3, 3))
-    for k, (i, j) in enumerate(_SYM):
-        out[..., i, j] = out[..., j, i] = v6[..., k]
-    return out
-
-
-def _entries(matrix):
-    """Parameters ``4..9`` of symmetric ``3x3`` inertias (the inverse of :func:`_matrix`)."""
-    return np.stack([matrix[..., i, j] for i, j in _SYM], axis=-1)
-
-
 class ArmDraws:
     """What ``B`` arms of one robot drew at their last resets, as the randomized step kernel reads it.
 
@@ -245,10 +222,9 @@ class ArmDraws:
         if self.spec.com_shift > 0:
             m = pi[..., 0]  # a massless link (a URDF's dummy) has no centre of mass to move: c = 0 there
             c = np.divide(pi[..., 1:4], pi[..., :1], out=np.zeros_like(pi[..., 1:4]), where=pi[..., :1] > 0)
-            I_c = _matrix(pi[..., 4:]) - _point_inertia(m, c)
-            c = c + shift
-            pi[..., 1:4] = m[..., None] * c
-            pi[..., 4:] = _entries(I_c + _point_inertia(m, c))
+            # Steiner's theorem both ways: the link is its inertia about c plus a point mass m at c, so moving
+            # the point mass from c to c + shift moves m c and I_o together, I_c kept
+            pi += point_mass_parameters(m, c + shift) - point_mass_parameters(m, c)
         p = offset @ self.tool[:3, :3].T + self.tool[:3, 3]  # the payload in the last link's frame {n}
         pi[:, -1] += point_mass_parameters(payload, p)
         return pi

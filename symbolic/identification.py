@@ -24,7 +24,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .parameters import PARAMETER_NAMES, inertial_parameters, joint_torque_regressor, point_mass_parameters
+from .parameters import (
+    PARAMETER_NAMES,
+    inertial_parameters,
+    joint_torque_regressor,
+    point_mass_parameters,
+    spatial_inertia_from_parameters,
+)
 
 __all__ = [
     "BaseParameters",
@@ -287,12 +293,11 @@ def _log_cholesky(theta) -> np.ndarray:
 
 def _pseudo_inertia(pi10) -> np.ndarray:
     """The 4x4 pseudo-inertia ``J = [[Sigma, h], [h^T, m]]``, ``Sigma = tr(I_o)/2 1 - I_o``, of ten parameters."""
-    m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = pi10
-    I = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    I = spatial_inertia_from_parameters(pi10)[:3, :3]
     J = np.zeros((4, 4))
     J[:3, :3] = 0.5 * np.trace(I) * np.eye(3) - I
-    J[:3, 3] = J[3, :3] = (hx, hy, hz)
-    J[3, 3] = m
+    J[:3, 3] = J[3, :3] = pi10[1:4]
+    J[3, 3] = pi10[0]
     return J
 
 
