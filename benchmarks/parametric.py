@@ -53,11 +53,12 @@ def run(batch: int = 1024) -> tuple[str, dict]:
         batch_b = per_call_us(m.forward_dynamics, Q, QD, T) / batch
         reg = per_call_us(m.regressor, q, qd, qdd)
         reg_pin = per_call_us(pin.computeJointTorqueRegressor, pm, pd, q, qd, qdd)
-        build = {kind: cold(name, kind) for kind in ("baked", "parametric")}
+        build = {kind: cold(name, kind) for kind in ("baked", "parametric", "sparse")}
         ratio = build["parametric"]["first_call"] / build["baked"]["first_call"]
+        sparse = build["sparse"]["first_call"] / build["baked"]["first_call"]
         res[name] = {"aba_us": aba, "fd_param_us": fd_p, "fd_baked_us": fd, "batch_param_us": batch_p,
                      "batch_baked_us": batch_b, "regressor_us": reg, "pin_regressor_us": reg_pin,
-                     "build": build, "build_ratio": ratio}  # fmt: skip
+                     "build": build, "build_ratio": ratio, "build_ratio_sparse": sparse}  # fmt: skip
         rows += [
             [f"{name}: forward dynamics, one state, `params=`", f"{fd_p:.2f} µs", f"`aba` {aba:.2f} µs",
              f"{fd_p / aba:.2f}", "<= 1.0"],
@@ -68,6 +69,9 @@ def run(batch: int = 1024) -> tuple[str, dict]:
             [f"{name}: cold build to the first forward-dynamics call, parametric vs baked",
              f"{build['parametric']['first_call']:.1f} s", f"baked {build['baked']['first_call']:.1f} s",
              f"{ratio:.2f}", "<= 1.3"],
+            [f"{name}: cold build, the randomized env's sparser parametric model (masses and payload) vs baked",
+             f"{build['sparse']['first_call']:.1f} s", f"baked {build['baked']['first_call']:.1f} s",
+             f"{sparse:.2f}", "<= 1.3"],
             [f"{name}: baked vs parametric forward dynamics, one state / batch (per state)",
              f"{fd:.2f} / {batch_b:.3f} µs", f"parametric {fd_p:.2f} / {batch_p:.3f} µs",
              f"{fd / fd_p:.2f} / {batch_b / batch_p:.2f}", "-"],
@@ -76,7 +80,9 @@ def run(batch: int = 1024) -> tuple[str, dict]:
         "The parametric model (`params=`: the 10 n inertial parameters at run time) beside pinocchio, which takes its "
         "inertias at run time too, in the same run (one state per call unless stated, best of 5); the last rows are "
         "the baked model (inertias compiled in, the default) over the parametric one. Cold builds: a fresh process "
-        "with an empty cache, from `import` to the first forward-dynamics call (the faster of two).\n\n"
+        "with an empty cache, from `import` to the first forward-dynamics call (the faster of two); the sparser "
+        "model reads only the parameters a randomized env's link masses and payload can change (the nominal "
+        "arm's nonzero ones and the last link's ten: `model.parametric_kernels_for(free)`), the others 0.\n\n"
         + table(["what", "mr-gym", "reference", "ratio", "target"], rows)
     )
     return text, res

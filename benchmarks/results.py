@@ -115,10 +115,15 @@ def parameter_targets(param: dict, random: dict, ident: dict, robust: dict) -> l
                 (f"{arm} compiled regressor vs `computeJointTorqueRegressor`", "<= 1.0x",
                  p["regressor_us"] / p["pin_regressor_us"], "{:.2f}x"),
                 (f"{arm} cold build, parametric vs baked", "<= 1.3x", p["build_ratio"], "{:.2f}x"),
+                (f"{arm} cold build, the randomized env's sparser parametric model vs baked", "<= 1.3x",
+                 p["build_ratio_sparse"], "{:.2f}x"),
             ]  # fmt: skip
     if random:
-        rows.append(("`mr/ReachUR5-v0` x1024, randomization on (every field) vs off", ">= 0.8x", random["ratio"],
-                     "{:.2f}x"))  # fmt: skip
+        rows += [
+            ("`mr/ReachUR5-v0` x1024, randomization on (payload, link masses, damping) vs off", ">= 0.8x",
+             random["ratio_dynamics"], "{:.2f}x"),
+            ("`mr/ReachUR5-v0` x1024, randomization on (every field) vs off", ">= 0.8x", random["ratio"], "{:.2f}x"),
+        ]  # fmt: skip
     if ident:
         rows += [
             ("identification, 1 % torque noise: held-out torques vs noise-free", "<= 2 %",

@@ -156,7 +156,7 @@ class ArmPhysics:
         if self.draws is None:
             self._physics = self.thread_choice("physics", "physics")
         else:
-            self.fused_random = self.model.companion(FUSED_RANDOM)
+            self.fused_random = self.model.companion(FUSED_RANDOM, free=self.draws.free)
             self._physics = self.thread_choice("physics", "physics_random")
 
     def _check_randomization(self):

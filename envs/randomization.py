@@ -151,6 +151,7 @@ class ArmDraws:
         self.spec = spec
         n = self.n = robot.n
         self.nominal = inertial_parameters(robot).reshape(n, 10)
+        self.free = self._free_parameters()
         self.tool = np.asarray(robot.Mlist[n], dtype=float)  # T_{n, tool}
         self._damping, self._tau_limits = damping, tau_limits  # the physics' own (nominal) arrays
         self.params = np.tile(self.nominal.ravel(), (num, 1))
@@ -169,6 +170,18 @@ class ArmDraws:
             "damping_scale": np.ones((num, n)),
             "actuator_scale": np.ones((num, n)),
         }
+
+    def _free_parameters(self) -> np.ndarray:
+        """Which of the ``10 n`` inertial parameters a draw can make nonzero, so that the step reads only those
+        (:meth:`mr_gym.symbolic.CompiledModel.parametric_kernels_for`): the nominal arm's nonzero ones (a mass
+        scale keeps a zero), every one of the last link with a payload, every one of each link with mass with a
+        centre-of-mass shift (a massless link's stay 0: it has no centre of mass to move)."""
+        free = self.nominal != 0
+        if self.spec.payload_mass[1] > 0:
+            free[-1] = True
+        if self.spec.com_shift > 0:
+            free[self.nominal[:, 0] > 0] = True
+        return free.ravel()
 
     def _count(self) -> int:
         """The uniform numbers a reset draws: payload mass 1, offset 3, mass scale n, centre-of-mass shift 3 n,
@@ -202,7 +215,10 @@ class ArmDraws:
         payload, offset = scaled(mass[:, 0], s.payload_mass), lo + (hi - lo) * offset
         mscale = scaled(mscale, s.mass_scale)
         shift = s.com_shift * (2 * shift - 1).reshape(-1, n, 3)
-        self.params[idx] = self._inertial(payload, offset, mscale, shift).reshape(idx.size, -1)
+        params = self._inertial(payload, offset, mscale, shift).reshape(idx.size, -1)
+        if np.any(params[:, ~self.free]):  # the step's kernels read only the free parameters
+            raise RuntimeError("randomize drew an inertial parameter outside the free ones: please report this")
+        self.params[idx] = params
         dscale, ascale = scaled(dscale, s.damping_scale), scaled(ascale, s.actuator_scale)
         self.damping[idx] = self._damping * dscale
         self.friction[idx] = scaled(fric, s.friction) * self._tau_limits

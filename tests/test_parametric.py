@@ -313,3 +313,42 @@ def test_the_parametric_template_is_a_real_module():
     q, qd = np.zeros((2, 2)), np.zeros((2, 2))
     assert t.step_p_b(q, qd, np.tile(tau, (2, 1)), np.zeros(2), np.ones((1, 20)), 0.1, 1, 1)
     np.testing.assert_allclose(q, np.tile(0.5 * 0.01 * tau, (2, 1)), rtol=1e-12)  # RK4: exact for constant qdd
+
+
+def test_a_sparser_parametric_module_reads_only_its_free_parameters(tmp_path, ur5_model):
+    """``parametric_kernels_for(free)``: the kernels of a module that reads only the parameters ``free`` (the others
+    the constant 0) equal the full parametric module's, and so the baked model's, for every ``params`` that is 0
+    outside ``free`` (the nominal pattern with the masses scaled; with a payload on the last link, whose ten
+    entries are then all free); the module has fewer operations, another path, and ``free`` is checked."""
+    r, _ = ur5_model
+    m = compile_model(r, cache=tmp_path, progress=False)
+    cases = perturbations(r)
+    free = cases["own"] != 0
+    assert 0 < free.sum() < free.size  # the UR5's link frames are at the centres of mass, on the principal axes
+    with_payload = free.copy()
+    with_payload[-10:] = True
+    Q, QD, TAU = states(r.n, 4, seed=3)
+    for mask, params in ((free, cases["masses scaled"]), (with_payload, cases["payload"])):
+        assert not np.any(params[~mask])
+        sparse = m.parametric_kernels_for(mask)
+        assert sparse.path != m.parametric_kernels.path and sparse.path.name.startswith("mr_model_parametric_")
+        P = np.ascontiguousarray(params[None])
+        for name, args, shape in (("forward_dynamics", (Q, QD, TAU), (4, r.n)),
+                                  ("inverse_dynamics", (Q, QD, TAU), (4, r.n)),
+                                  ("mass_matrix", (Q,), (4, r.n, r.n)), ("gravity_forces", (Q,), (4, r.n)),
+                                  ("potential_energy", (Q,), (4, 1))):  # fmt: skip
+            out = np.empty(shape)
+            assert sparse[f"{name}_p_b"](*args, P, out)
+            expected = getattr(m, name)(*args, params=params)
+            close(out.reshape(expected.shape), expected)
+        q, qd = Q.copy(), QD.copy()
+        assert sparse.step_p_b(q, qd, TAU, r.damping.copy(), P, 0.01, 2, 1)
+        close((q, qd), m.step(Q, QD, TAU, 0.01, substeps=2, damping=r.damping, params=params))
+    dense, fewer = (generate_source(r, part="parametric", free=f) for f in (None, free))
+    assert fewer.count("*") < 0.75 * dense.count("*")
+    assert m.parametric_kernels_for(np.ones(10 * r.n, bool)) is m.parametric_kernels
+    for bad in (free[:-1], free.astype(int)):
+        with pytest.raises(ValueError, match="free must be a boolean array of shape"):
+            m.parametric_kernels_for(bad)
+    with pytest.raises(ValueError, match="free applies to the parametric part only"):
+        generate_source(r, part="core", free=free)

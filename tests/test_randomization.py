@@ -23,6 +23,7 @@ from mr_gym.envs.training.zoo import zoo_config
 from mr_gym.symbolic import robots
 from mr_gym.symbolic.jit.pcg64 import pcg64_seed
 from mr_gym.symbolic.parameters import spatial_inertia_from_parameters
+from mr_gym.symbolic.robots import Robot
 from tests.test_envs import _assert_steps_equal, _flat
 
 #: every field drawn
@@ -182,14 +183,17 @@ def test_a_payload_changes_the_torque_that_holds_the_arm_still():
         assert (np.abs(phys.qd[0]).max() < 1e-6) == still, phys.qd[0]
 
 
-def test_the_step_is_the_compiled_model_with_the_drawn_parameters():
+@pytest.mark.parametrize("fields", [("payload_mass", "payload_offset", "mass_scale", "com_shift", "damping_scale",
+                                     "actuator_scale"), ("payload_mass", "payload_offset", "mass_scale")])  # fmt: skip
+def test_the_step_is_the_compiled_model_with_the_drawn_parameters(fields):
     """One control step of a randomized arm equals the compiled model's ``step`` with the arm's drawn damping and
     inertial parameters under the torque ``action * tau_limits * actuator_scale`` (then the speed limiter); velocity
-    control's speed is scaled by the same factor."""
-    venv = gym.make_vec("mr/TorqueTrackUR5-v0", num_envs=5, randomize={k: EVERYTHING[k] for k in (
-        "payload_mass", "payload_offset", "mass_scale", "com_shift", "damping_scale", "actuator_scale")})  # fmt: skip
+    control's speed is scaled by the same factor. Without a centre-of-mass shift the step reads fewer parameters
+    (:meth:`~mr_gym.symbolic.CompiledModel.parametric_kernels_for`), and equals the full model's all the same."""
+    venv = gym.make_vec("mr/TorqueTrackUR5-v0", num_envs=5, randomize={k: EVERYTHING[k] for k in fields})
     _, info = venv.reset(seed=1)
     phys = venv.unwrapped.task.physics
+    assert phys.draws.free.all() == ("com_shift" in fields)
     p = info["parameters"]
     a = np.random.default_rng(0).uniform(-1, 1, (5, 6))
     q, qd = phys.q.copy(), phys.qd.copy()
@@ -206,6 +210,33 @@ def test_the_step_is_the_compiled_model_with_the_drawn_parameters():
     env.step(np.full(6, 0.5, np.float32))
     phys = env.task.physics
     np.testing.assert_allclose(phys.qd[0], 0.5 * phys.qd_limits * info["parameters"]["actuator_scale"])
+
+
+def test_the_step_reads_the_parameters_the_draws_can_change():
+    """The parameters a randomized step reads (``ArmDraws.free``): the nominal arm's nonzero ones under a mass
+    scale (it keeps a zero), with every one of the last link under a payload, every one of each link with mass
+    under a centre-of-mass shift; a massless link's stay 0 (it has no centre of mass to move)."""
+    ur5 = robots.ur5()
+    nominal = (_free(ur5, {"mass_scale": [0.5, 2]}), _free(ur5, {"damping_scale": [0.5, 2]}))
+    own = gym.make("mr/ReachUR5-v0").unwrapped.task.physics.model.parameters != 0
+    for free in nominal:
+        np.testing.assert_array_equal(free, own)
+    payload = _free(ur5, {"payload_mass": [0, 1]}).reshape(6, 10)
+    assert payload[-1].all() and (payload[:-1] == own.reshape(6, 10)[:-1]).all()
+    assert _free(ur5, {"com_shift": 0.01}).all()
+    r = robots.planar_3r()
+    dummy = np.zeros((6, 6))  # a URDF's massless link between two joints, at the same place as the next one
+    pitch = np.array([0, 1, 0, 0, 0, 1.8])  # a joint about y where joint 3 is, after it: link 3 between them
+    light = Robot(name="light", M=r.M, Slist=np.column_stack([r.Slist, pitch]),
+                  Mlist=[*r.Mlist[:3], np.eye(4), r.Mlist[3]], Glist=[*r.Glist[:2], dummy, r.Glist[2]])  # fmt: skip
+    free = _free(light, {"com_shift": 0.01}).reshape(4, 10)
+    assert free[[0, 1, 3]].all() and not free[2].any()
+
+
+def _free(robot, randomize):
+    from mr_gym.envs.randomization import ArmDraws
+
+    return ArmDraws(Randomization(**randomize), robot, 2, np.zeros(robot.n), np.ones(robot.n)).free
 
 
 def test_nominal_draws_step_exactly_as_the_nominal_env():

@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .generate import CHAIN_PARTS, kinematic_chain
+from .generate import CHAIN_PARTS, free_parameters, kinematic_chain
 
 __all__ = [
     "DISK_FULL",
@@ -75,6 +75,7 @@ _GENERATOR_SOURCES = (
     "compiler/printer.py",
     "compiler/template.py",
     "compiler/template_parametric.py",
+    "compiler/template_derivatives.py",
     "parameters.py",
     "dynamics.py",
     "kinematics.py",
@@ -122,13 +123,17 @@ def kinematic_key(robot) -> str:
     return h.hexdigest()[:16]
 
 
-def module_path(robot, directory: Path | None = None, part: str = "core") -> Path:
+def module_path(robot, directory: Path | None = None, part: str = "core", free=None) -> Path:
     """The path of one part of the generated model of ``robot`` in ``directory`` (default :func:`cache_dir`):
     the parametric part and the regressor under :func:`kinematic_key` (no robot name), the others under the
-    robot's name and key."""
+    robot's name and key. A parametric part that reads only the parameters ``free``
+    (:func:`~mr_gym.symbolic.compiler.generate.free_parameters`) is named by them too."""
     directory = Path(directory or cache_dir())
+    free = free_parameters(robot.n, free)
     if part in CHAIN_PARTS:
         suffix = "" if part == "parametric" else f"_{part}"
+        if not free.all():
+            suffix = "_free" + hashlib.sha256(np.packbits(free).tobytes()).hexdigest()[:12]
         return directory / f"mr_model_parametric_n{robot.n}_{kinematic_key(robot)}_{generator_hash()}{suffix}.py"
     suffix = "" if part == "core" else f"_{part}"
     return directory / f"mr_model_{robot.name}_{robot.key()}_{generator_hash()}{suffix}.py"

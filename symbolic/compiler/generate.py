@@ -34,22 +34,25 @@ from .printer import kernel_source, straight_line, unpack
 
 __all__ = [
     "CHAIN_PARTS",
+    "DERIVATIVES_TEMPLATE_PATH",
     "PARAMETRIC_TEMPLATE_PATH",
     "PARTS",
     "TEMPLATE_PATH",
     "companion_kernels",
     "companion_source",
+    "free_parameters",
     "generate_source",
     "kinematic_chain",
 ]
 
 TEMPLATE_PATH = Path(__file__).with_name("template.py")
 PARAMETRIC_TEMPLATE_PATH = Path(__file__).with_name("template_parametric.py")
+DERIVATIVES_TEMPLATE_PATH = Path(__file__).with_name("template_derivatives.py")
 _BEGIN, _END = "# -- generated kernels --\n", "# -- end of stand-ins --\n"
 _BAKED = "# -- a baked model's entry points --\n"  # the template's solver and integrators end here
 _PARAMETRIC = "# -- end of template --\n"  # the parametric template's entry points begin here
 #: the templates as this process read them on import, with the rest of the generator (cache.generator_hash)
-_TEMPLATES = {path: path.read_text() for path in (TEMPLATE_PATH, PARAMETRIC_TEMPLATE_PATH)}
+_TEMPLATES = {path: path.read_text() for path in (TEMPLATE_PATH, PARAMETRIC_TEMPLATE_PATH, DERIVATIVES_TEMPLATE_PATH)}
 
 
 def _template_parts(n: int, part: str = "core") -> tuple[str, str]:
@@ -63,14 +66,17 @@ def _template_parts(n: int, part: str = "core") -> tuple[str, str]:
         raise RuntimeError(f"{TEMPLATE_PATH} has no line 'N = ...' to set the joint count in")
     if part == "parametric":
         tail = tail.split(_BAKED)[0] + _TEMPLATES[PARAMETRIC_TEMPLATE_PATH].split(_PARAMETRIC)[1]
+    if part == "derivatives":
+        tail = _TEMPLATES[DERIVATIVES_TEMPLATE_PATH].split(_PARAMETRIC)[1]
     return head, tail
 
 
 #: the kernels of each generated module: "core" (what environments and controllers call), the
 #: Christoffel symbols (the largest by far: generated and compiled only when first asked for), the
 #: parametric model (the inertial parameters an argument) and the joint-torque regressor (both also generated
-#: when first asked for, and keyed by the kinematic chain alone: :data:`CHAIN_PARTS`)
-PARTS = ("core", "christoffel", "parametric", "regressor")
+#: when first asked for, and keyed by the kinematic chain alone: :data:`CHAIN_PARTS`), and the derivatives of
+#: inverse and forward dynamics (first use too; they call the core module's ``bias_1``)
+PARTS = ("core", "christoffel", "parametric", "regressor", "derivatives")
 CHAIN_PARTS = ("parametric", "regressor")
 
 
@@ -118,11 +124,18 @@ def _bias_source(p, M, h, unpacked, names) -> str:
     )
 
 
-def generate_source(robot: Robot, progress=None, part: str = "core") -> str:
+def generate_source(robot: Robot, progress=None, part: str = "core", free=None, core_module=None) -> str:
     """The Python source of one part (:data:`PARTS`) of the compiled model of ``robot``; ``progress(name)`` is
-    called after each kernel."""
+    called after each kernel. ``free`` (the parametric part only): which of the ``10 n`` inertial parameters its
+    kernels read (:func:`free_parameters`); the others enter as the constant 0, so the kernels are those of a
+    sparser model (fewer operations to compile and to run). ``None``: all of them. ``core_module`` (the
+    derivatives part only, which it needs): the name the robot's core module is imported under, whose ``bias_1``
+    the derivatives call."""
     if part not in PARTS:
         raise ValueError(f"part must be one of {PARTS}; got {part!r}")
+    free = free_parameters(robot.n, free)
+    if part != "parametric" and not free.all():
+        raise ValueError(f"free applies to the parametric part only; got part={part!r}")
     if part in CHAIN_PARTS:
         robot = kinematic_chain(robot)
     s = SymEngineFace(robot)
@@ -142,7 +155,7 @@ def generate_source(robot: Robot, progress=None, part: str = "core") -> str:
             progress(name)
 
     if part == "parametric":
-        parts.append(_parametric_kernels(robot, s, emit, (q_un, qn), (qd_un, qdn), (qdd_un, qddn)))
+        parts.append(_parametric_kernels(robot, s, emit, (q_un, qn), (qd_un, qdn), (qdd_un, qddn), free))
         if progress is not None:
             progress("forward dynamics")
         parts.append(tail)
@@ -151,6 +164,19 @@ def generate_source(robot: Robot, progress=None, part: str = "core") -> str:
         Y = _regressor(robot, s)
         emit("regressor", ["q", "qd", "qdd"], 2, [(f"out[{i}, {k}]", Y[i, k]) for i in range(n) for k in range(10 * n)],
              q_un + qd_un + qdd_un, {**qn, **qdn, **qddn})  # fmt: skip
+        return "".join(parts)
+    if part == "derivatives":
+        if not core_module:
+            raise ValueError("the derivatives part needs core_module, the name of the robot's core module")
+        J = se.Matrix(list(s.tau_newton_euler)).jacobian(se.Matrix([*s.q, *s.qd]))
+        partials = [(f"dq[{i}, {k}]", J[i, k]) for i in range(n) for k in range(n)]
+        partials += [(f"dqd[{i}, {k}]", J[i, n + k]) for i in range(n) for k in range(n)]
+        lines = q_un + qd_un + qdd_un + straight_line(partials, {**qn, **qdn, **qddn})
+        parts.append(f"from {core_module} import bias_1  # the model's own: compiled once for both modules\n\n\n")
+        parts.append("@helper\ndef id_partials(q, qd, qdd, dq, dqd):\n" + "\n".join(lines) + "\n\n")
+        if progress is not None:
+            progress("id_partials")
+        parts.append(tail)
         return "".join(parts)
     if part == "christoffel":
         G = s.Gamma
@@ -183,12 +209,26 @@ def generate_source(robot: Robot, progress=None, part: str = "core") -> str:
     return "".join(parts)
 
 
-def _parametric_rnea(robot, s):
-    """The parameter symbols ``pi`` (:func:`~mr_gym.symbolic.parameters.parameter_symbols`), the links' spatial
-    inertias in them (:func:`~mr_gym.symbolic.parameters.spatial_inertia_from_parameters`, ch 8, eq 8.42), and
-    ``rnea(qd, qdd, g)``: recursive Newton-Euler (ch 8.3.2) of ``robot``'s chain with those inertias. Only
-    ``Slist``, ``Mlist`` and ``gravity`` enter."""
-    pi = parameter_symbols(robot.n, "symengine")
+def free_parameters(n: int, free=None) -> np.ndarray:
+    """``free`` as a parametric module takes it: a boolean array of the ``10 n`` inertial parameters its kernels
+    read (``True``) or take as 0 (``False``); ``None``: all of them. ``ValueError`` naming ``free`` else."""
+    if free is None:
+        return np.ones(10 * n, dtype=bool)
+    f = np.asarray(free)
+    if f.dtype != bool or f.shape != (10 * n,):
+        raise ValueError(f"free must be a boolean array of shape ({10 * n},), one entry per inertial parameter; "
+                         f"got {f.dtype} of shape {f.shape}")  # fmt: skip
+    return f
+
+
+def _parametric_rnea(robot, s, free=None):
+    """The parameter symbols ``pi`` (:func:`~mr_gym.symbolic.parameters.parameter_symbols`; those not ``free``
+    replaced by 0), the links' spatial inertias in them
+    (:func:`~mr_gym.symbolic.parameters.spatial_inertia_from_parameters`, ch 8, eq 8.42), and ``rnea(qd, qdd, g)``:
+    recursive Newton-Euler (ch 8.3.2) of ``robot``'s chain with those inertias. Only ``Slist``, ``Mlist`` and
+    ``gravity`` enter."""
+    zero = se.Integer(0)
+    pi = [p if f else zero for p, f in zip(parameter_symbols(robot.n, "symengine"), free_parameters(robot.n, free))]
     G = [spatial_inertia_from_parameters(pi[10 * i : 10 * i + 10]) for i in range(robot.n)]
 
     def rnea(qd, qdd, g):
@@ -207,13 +247,15 @@ def _regressor(robot, s):
     return Y
 
 
-def _parametric_kernels(robot, s, emit, q, qd, qdd) -> str:
+def _parametric_kernels(robot, s, emit, q, qd, qdd, free) -> str:
     """Emit the parametric kernels of ``robot``'s chain (``<quantity>_p_1`` and ``_p_b``: ``params`` after the
-    state, before ``out``); return the source of its ``bias_1``."""
+    state, before ``out``) that read the parameters ``free``; return the source of its ``bias_1``."""
     n = robot.n
     (q_un, qn), (qd_un, qdn), (qdd_un, qddn) = q, qd, qdd
-    pi, G, rnea = _parametric_rnea(robot, s)
-    p_un, pn = unpack(pi, "params")
+    pi, G, rnea = _parametric_rnea(robot, s, free)
+    p_un, pn = unpack(parameter_symbols(n, "symengine"), "params")
+    p_un = [line for line, f in zip(p_un, free, strict=True) if f]  # a parameter taken as 0 is not read
+    pn = {p: name for (p, name), f in zip(pn.items(), free, strict=True) if f}
     zero = [0] * n
 
     def vec(e):

@@ -22,6 +22,7 @@ robot and re-opens the cached module on unpickling, so it survives
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import os
 import re
@@ -53,7 +54,7 @@ from .cache import (
     writable_dir,
     write_atomic,
 )
-from .generate import companion_kernels, companion_source, generate_source
+from .generate import companion_kernels, companion_source, free_parameters, generate_source
 
 __all__ = ["CompiledModel", "KernelSet", "compile_model"]
 
@@ -125,7 +126,10 @@ def _load_or_build(path: Path, generate, progress, what: str):
         return import_generated(path, in_memory(generate())), path
     if problem is None:
         problem = writable_dir(path.parent)
-    if problem is not None:  # another user's or a shared folder, a file, read-only without this robot, a full disk
+        if problem is not None and problem.endswith(FULL_DISK):  # numba cannot save the kernels beside it either
+            _warn_memory_only(f"{path.parent}: {problem}")
+            return import_generated(path, in_memory(generate())), path
+    if problem is not None:  # another user's or a shared folder, a file, read-only without this robot
         fallback = private_cache_dir()
         there = fallback / path.name
         text = _usable(there)
@@ -153,6 +157,8 @@ def _load_or_build(path: Path, generate, progress, what: str):
 
 
 _MEMORY_ONLY = "memory only"
+#: the ends of :func:`~mr_gym.symbolic.compiler.cache.writable_dir`'s reasons for a disk that cannot take more
+FULL_DISK = (os.strerror(errno.ENOSPC), os.strerror(errno.EDQUOT))
 
 
 def _warn_memory_only(why: str):
@@ -182,15 +188,18 @@ def compile_model(robot, *, cache: str | os.PathLike | None = None, progress: bo
     return CompiledModel(robot, _module(robot, "core", cache, progress), cache, progress)
 
 
-def _module(robot, part, cache, progress):
-    path = module_path(robot, Path(cache) if cache is not None else None, part)
+def _module(robot, part, cache, progress, free=None):
+    path = module_path(robot, Path(cache) if cache is not None else None, part, free)
     if path not in _LOADED:
+        core = module_name(module_path(robot, Path(cache) if cache is not None else None, "core"))
 
         def generate():
             say = (lambda k: _say(progress, f"  generated {k}")) if progress else None
-            return generate_source(robot, progress=say, part=part)
+            return generate_source(robot, progress=say, part=part, free=free,
+                                   core_module=core if part == "derivatives" else None)  # fmt: skip
 
-        _LOADED[path] = _load_or_build(path, generate, progress, f"deriving {robot.name} ({part}) symbolically")
+        what = part if free is None else f"{part}, {int(np.sum(free))} of {free.size} parameters free"
+        _LOADED[path] = _load_or_build(path, generate, progress, f"deriving {robot.name} ({what}) symbolically")
     return _LOADED[path]
 
 
@@ -271,6 +280,8 @@ _ARGS = {
     "inverse_dynamics": ("q", "qd", "qdd"),
     "forward_dynamics": ("q", "qd", "tau"),
     "regressor": ("q", "qd", "qdd"),
+    "inverse_dynamics_derivatives": ("q", "qd", "qdd"),
+    "forward_dynamics_derivatives": ("q", "qd", "tau"),
 }
 
 
@@ -304,12 +315,14 @@ class CompiledModel:
         self._parametric = None  # the parametric module's kernels, once asked for (parametric_kernels)
         self._one_p: dict = {}  # quantity -> its parametric one-state kernel, once called (the fast path)
 
-    def _part(self, part) -> KernelSet:
-        """The kernels of a module generated on first use (the Christoffel symbols)."""
-        if part not in self._extra:
-            module, path = _module(self.robot, part, self._cache, self._progress)
-            self._extra[part] = KernelSet(module, path, self._progress)
-        return self._extra[part]
+    def _part(self, part, free=None) -> KernelSet:
+        """The kernels of a module generated on first use (the Christoffel symbols; a parametric module, reading
+        the parameters ``free``)."""
+        key = part if free is None else (part, free.tobytes())
+        if key not in self._extra:
+            module, path = _module(self.robot, part, self._cache, self._progress, free)
+            self._extra[key] = KernelSet(module, path, self._progress)
+        return self._extra[key]
 
     @property
     def parametric_kernels(self) -> KernelSet:
@@ -321,6 +334,16 @@ class CompiledModel:
             self._parametric = self._part("parametric")
         return self._parametric
 
+    def parametric_kernels_for(self, free) -> KernelSet:
+        """The kernels of a sparser parametric module: one that reads only the inertial parameters ``free`` (a
+        boolean array of ``10 n``) and takes every other one as 0, so that it has fewer operations to compile and
+        to run (:func:`~mr_gym.symbolic.compiler.generate.free_parameters`). Its results are those of
+        :attr:`parametric_kernels` for every ``params`` that is 0 outside ``free``, and wrong for any other: the
+        caller guarantees it, as a randomized environment does from what it draws
+        (:meth:`mr_gym.envs.randomization.Randomization.free_parameters`). All ``True``: :attr:`parametric_kernels`."""
+        free = free_parameters(self.n, free)
+        return self.parametric_kernels if free.all() else self._part("parametric", free)
+
     @property
     def parameters(self) -> np.ndarray:
         """The robot's own ``10 n`` inertial parameters (:func:`~mr_gym.symbolic.parameters.inertial_parameters`;
@@ -329,16 +352,16 @@ class CompiledModel:
             self._own_parameters = inertial_parameters(self.robot)
         return self._own_parameters.copy()
 
-    def _kernel_of(self, name: str) -> KernelSet:
-        """The kernels that hold ``name``: this model's own, else the parametric module's."""
+    def _kernel_of(self, name: str, free=None) -> KernelSet:
+        """The kernels that hold ``name``: this model's own, else the parametric module's (reading ``free``)."""
         if name in self.kernels:
             return self.kernels
-        if name in self.parametric_kernels:
-            return self.parametric_kernels
+        if name in self.parametric_kernels_for(free):
+            return self.parametric_kernels_for(free)
         raise KeyError(f"no kernel {name!r} in the model ({sorted(self.kernels)}) or its parametric module "
                        f"({sorted(self.parametric_kernels)})")  # fmt: skip
 
-    def companion(self, template: str | os.PathLike) -> KernelSet:
+    def companion(self, template: str | os.PathLike, free=None) -> KernelSet:
         """The kernels of ``template`` written around this model's own: a module of numba kernels (with
         ``SIGNATURES``, as the compiler's template has) whose block ``# -- model kernels: fk_1, step_work --``
         ... ``# -- end of model kernels --`` stands in for the model kernels it calls
@@ -346,17 +369,20 @@ class CompiledModel:
         taken from its parametric module (:attr:`parametric_kernels`: ``step_work_p``, ``gravity_forces_p_1``,
         ...), so a fused kernel can step each arm with its own inertial parameters. It is cached beside the
         model, keyed by the template's text, so numba caches its kernels on disk too: a program's own fused
-        loops (an environment's whole step) load in a fresh process instead of compiling."""
+        loops (an environment's whole step) load in a fresh process instead of compiling. ``free``: the parametric
+        kernels are those of :meth:`parametric_kernels_for` (``free``), not of the full parametric module."""
         template = Path(template)
-        key = ("companion", str(template.resolve()))
+        free = free_parameters(self.n, free)
+        key = ("companion", str(template.resolve()), free.tobytes())
         if key not in self._extra:
             text = template.read_text()
             modules = {}
             for name in companion_kernels(text):  # compiled and frozen as the model's own, before the companion's
-                kernels = self._kernel_of(name)
+                kernels = self._kernel_of(name, free)
                 kernels[name]
                 modules[name] = module_name(kernels.path)
-            digest = hashlib.sha256(_with_dependencies(text).encode()).hexdigest()[:12]
+            named = _with_dependencies(text) + repr(sorted(modules.items()))  # the modules it imports name it too
+            digest = hashlib.sha256(named.encode()).hexdigest()[:12]
             path = self.source_path.with_name(f"{self.source_path.stem}_{template.stem}_{digest}.py")
             module, path = _load_or_build(
                 path,
@@ -537,6 +563,38 @@ class CompiledModel:
         A non-positive-definite ``M`` (never, for a valid robot; possible for made-up ``params``) gives NaN.
         """
         return self._run("forward_dynamics", (self.n,), q, qd, tau, params=params)
+
+    # ----- derivatives (ch 8; analytical, as pinocchio's computeRNEADerivatives / computeABADerivatives)
+    def inverse_dynamics_derivatives(self, q, qd, qdd):
+        """The partial derivatives of inverse dynamics ``tau = M(q) qdd + c(q, qd) + g(q)`` (ch 8, eq 8.1):
+        ``(dtau/dq, dtau/dqd, M)``, each ``(n, n)`` (``[i, k] = dtau_i / dx_k``), or ``(B, n, n)`` for a batch;
+        ``dtau/dqdd`` is ``M(q)``. The Newton-Euler torques (ch 8.3.2) differentiated symbolically, printed after
+        common-subexpression elimination, compiled on first use (:mod:`~mr_gym.symbolic.compiler.template_derivatives`)."""
+        return self._derivatives("inverse_dynamics_derivatives", q, qd, qdd)
+
+    def forward_dynamics_derivatives(self, q, qd, tau):
+        """The partial derivatives of forward dynamics ``qdd = M(q)^-1 (tau - c(q, qd) - g(q))`` (ch 8.3.3):
+        ``(dqdd/dq, dqdd/dqd, M^-1)``, each ``(n, n)``, or ``(B, n, n)``; ``dqdd/dtau`` is ``M^-1``. By the chain
+        rule through one Cholesky solve: ``dqdd/dx = -M^-1 dtau/dx``, the torques' partials taken at ``qdd``
+        (:meth:`inverse_dynamics_derivatives`)."""
+        return self._derivatives("forward_dynamics_derivatives", q, qd, tau)
+
+    def _derivatives(self, name, *args):
+        kernels = self._part("derivatives")
+        try:  # fast path, one state of float64 arrays
+            for a in args:
+                if a.shape != self._vec:
+                    break
+            else:
+                out = np.empty((3, self.n, self.n))  # one allocation, three C-contiguous views
+                kernels[name + "_1"](*args, out[0], out[1], out[2])
+                return out[0], out[1], out[2]
+        except (AttributeError, TypeError):
+            pass
+        kern, arrs, first = self._checked(name, (self.n, self.n), args, kernels, name)
+        out = np.empty((3, *first.shape))
+        kern(*arrs, out[0], out[1], out[2])
+        return out[0], out[1], out[2]
 
     def step(
         self,
