@@ -8,7 +8,7 @@ import numpy as np
 
 from mr_gym.symbolic import robots
 
-__all__ = ["ARMS", "arm", "chain", "xarm7"]
+__all__ = ["ARMS", "arm", "beside_pinocchio", "chain", "xarm7"]
 
 
 def chain(n: int = 10) -> robots.Robot:
@@ -50,3 +50,16 @@ ARMS = {
 
 def arm(name: str) -> robots.Robot:
     return ARMS[name]()
+
+
+def beside_pinocchio(name: str, seed: int = 0):
+    """A shipped arm (``robots.ROBOTS[name]``), its compiled model, pinocchio's model of it (``to_pinocchio``) and
+    data, and a random state ``q, qd, qdd`` (``q`` uniform in +-pi): what a benchmark times side by side."""
+    from mr_gym.symbolic import compile_model
+    from mr_gym.symbolic.robots import to_pinocchio
+
+    r = robots.ROBOTS[name]()
+    pm = to_pinocchio(r)
+    rng = np.random.default_rng(seed)
+    state = rng.uniform(-np.pi, np.pi, r.n), rng.normal(size=r.n), rng.normal(size=r.n)
+    return r, compile_model(r, progress=False), pm, pm.createData(), state, rng

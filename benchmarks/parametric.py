@@ -7,41 +7,22 @@ plus cold builds of both.
 
 from __future__ import annotations
 
-import tempfile
-
 import numpy as np
 import pinocchio as pin
 
-from mr_gym.symbolic import compile_model, robots
-from mr_gym.symbolic.robots import to_pinocchio
-
 from . import fresh
+from .arms import beside_pinocchio
 from .timing import per_call_us, table
 
 ARMS = ("ur5", "panda")
-
-
-def cold(name: str, kind: str, repeat: int = 2) -> dict:
-    """:mod:`benchmarks.fresh.parametric_build` of ``name`` (``kind``: ``"baked"`` or ``"parametric"``) in a fresh
-    process with an empty cache, the faster of ``repeat`` runs."""
-    runs = []
-    for _ in range(repeat):
-        with tempfile.TemporaryDirectory() as cache:
-            runs.append(fresh.run("parametric_build", name, kind, cache=cache))
-    return min(runs, key=lambda r: r["first_call"])
 
 
 def run(batch: int = 1024) -> tuple[str, dict]:
     """The parametric table and the measured numbers."""
     rows, res = [], {}
     for name in ARMS:
-        r = robots.ROBOTS[name]()
-        m = compile_model(r, progress=False)
-        pm = to_pinocchio(r)
-        pd = pm.createData()
-        rng = np.random.default_rng(0)
+        r, m, pm, pd, (q, qd, qdd), rng = beside_pinocchio(name)
         n, p = r.n, m.parameters
-        q, qd, qdd = rng.uniform(-np.pi, np.pi, n), rng.normal(size=n), rng.normal(size=n)
         tau = m.inverse_dynamics(q, qd, qdd)
         Q, QD = rng.uniform(-np.pi, np.pi, (batch, n)), rng.normal(size=(batch, n))
         T = rng.normal(size=(batch, n)) * 10
@@ -53,7 +34,7 @@ def run(batch: int = 1024) -> tuple[str, dict]:
         batch_b = per_call_us(m.forward_dynamics, Q, QD, T) / batch
         reg = per_call_us(m.regressor, q, qd, qdd)
         reg_pin = per_call_us(pin.computeJointTorqueRegressor, pm, pd, q, qd, qdd)
-        build = {kind: cold(name, kind) for kind in ("baked", "parametric", "sparse")}
+        build = {kind: fresh.cold("parametric_build", name, kind) for kind in ("baked", "parametric", "sparse")}
         ratio = build["parametric"]["first_call"] / build["baked"]["first_call"]
         sparse = build["sparse"]["first_call"] / build["baked"]["first_call"]
         res[name] = {"aba_us": aba, "fd_param_us": fd_p, "fd_baked_us": fd, "batch_param_us": batch_p,

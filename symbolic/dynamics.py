@@ -514,6 +514,53 @@ class Derivation:
             raise ValueError(f"form must be 'c', 'coriolis' or 'christoffel'; got {form!r}")
         return self._sympy(e)
 
+    def linearize(self, q0, qd0=None, tau0=None, simplify: bool | None = None):
+        """The linearization ``d/dt dx = A dx + B dtau`` of ``x' = (qd, M(q)^-1 (tau - c(q, qd) - g(q)))`` (ch 8.1)
+        about ``(q0, qd0, tau0)``, in closed form: ``(A, B)``, SymPy matrices ``(2n, 2n)`` and ``(2n, n)``,
+
+            A = [[0, 1], [-M^-1 dtau/dq, -M^-1 dtau/dqd]],   B = [[0], [M^-1]],
+
+        the torques' partials ``dtau/dq``, ``dtau/dqd`` of ``tau = M qdd + c + g`` taken at ``qdd0 = M^-1 (tau0 - c
+        - g)`` (differentiate ``tau(q, qd, qdd(q, qd, tau)) = tau``). ``qd0`` defaults to 0 and ``tau0`` to the
+        torques that hold ``(q0, qd0)`` (``c + g``: ``qdd0 = 0``, an equilibrium at rest). Entries may be SymPy
+        numbers or expressions (``sympy.pi / 2``) and the robot's own symbols stay symbols: the 2R arm about upright
+        in the book's ``L1, L2, m1, m2, g``. ``simplify``: ``sympy.simplify`` each entry (default: for arms of up
+        to 3 joints). No joint damping (the compiled :meth:`~mr_gym.symbolic.CompiledModel.step_derivatives`
+        has it)."""
+        import sympy as sp
+
+        n = self.n
+
+        def column(name, v):
+            if v is None:
+                return sp.zeros(n, 1)
+            v = sp.Matrix(list(v) if not isinstance(v, sp.MatrixBase) else v)
+            if v.shape != (n, 1):
+                raise ValueError(f"{name} must have {n} entries; got {v.shape[0] * v.shape[1]}")
+            return v.applyfunc(sp.sympify)
+
+        q0, qd0 = column("q0", q0), column("qd0", qd0)
+        at = {**dict(zip(self.q, q0, strict=True)), **dict(zip(self.qd, qd0, strict=True))}
+        M, h = self.M, self.c + self.g
+        M0, h0 = M.xreplace(at), h.xreplace(at)
+        tau0 = h0 if tau0 is None else column("tau0", tau0)
+        if simplify is None:
+            simplify = n <= 3
+        tidy = sp.simplify if simplify else (lambda e: e)
+        Minv = M0.inv().applyfunc(tidy)
+        qdd0 = (Minv * (tau0 - h0)).applyfunc(tidy)
+        tau = M * sp.Matrix(self.qdd) + h
+        at_qdd = {**at, **dict(zip(self.qdd, qdd0, strict=True))}
+        dq = tau.jacobian(sp.Matrix(self.q)).xreplace(at_qdd)
+        dqd = tau.jacobian(sp.Matrix(self.qd)).xreplace(at_qdd)
+        A = sp.zeros(2 * n, 2 * n)
+        A[:n, n:] = sp.eye(n)
+        A[n:, :n] = -Minv * dq
+        A[n:, n:] = -Minv * dqd
+        B = sp.zeros(2 * n, n)
+        B[n:, :] = Minv
+        return A.applyfunc(tidy), B
+
     def latex(self, name: str) -> str:
         """LaTeX of one attribute (``"M"``, ``"g"``, ``"C"``, ...), simplified for arms of up to 3 joints."""
         import sympy as sp

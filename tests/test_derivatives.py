@@ -155,3 +155,49 @@ def test_bad_arguments_name_themselves(arm):
         m.forward_dynamics_derivatives(q, q, np.zeros((2, r.n)))
     with pytest.raises(ValueError, match="qdd must have the shape of q"):
         m.inverse_dynamics_derivatives(q, q, np.zeros(r.n + 1))
+
+
+@pytest.mark.parametrize("method", ["euler", "rk4"])
+@pytest.mark.parametrize("substeps", [1, 3])
+def test_step_derivatives_are_the_finite_differences_of_the_step(method, substeps):
+    """``A``, ``B`` of the env's discrete map (semi-implicit Euler with implicit damping, RK4 with the damping in
+    each stage; one and several substeps) against central differences of :meth:`step` itself, and the state of
+    ``step_with_derivatives`` bit-identical to ``step``'s; a batch equal to its states one by one."""
+    r = robots.ur5()
+    m = compile_model(r, progress=False)
+    rng = np.random.default_rng(4)
+    q, qd, tau = rng.uniform(-2, 2, 6), rng.normal(size=6), 20 * rng.normal(size=6)
+    dt, h = 0.01, 1e-6
+
+    def step(x):
+        return np.concatenate(m.step(x[:6], x[6:12], x[12:], dt, substeps, method, damping=r.damping))
+
+    x = np.concatenate([q, qd, tau])
+    A, B = m.step_derivatives(q, qd, tau, dt, substeps, method, damping=r.damping)
+    assert A.shape == (12, 12) and B.shape == (12, 6)
+    fd = _central(step, x, h)
+    np.testing.assert_allclose(np.hstack([A, B]), fd, rtol=0, atol=1e-7)
+    assert np.abs(B).max() > 1e-4 and np.abs(A - np.eye(12)).max() > 1e-3  # the check has something to find
+    q1, qd1, _ = m.step_with_derivatives(q, qd, tau, dt, substeps, method, damping=r.damping)
+    q2, qd2 = m.step(q, qd, tau, dt, substeps, method, damping=r.damping)
+    np.testing.assert_array_equal(q1, q2)
+    np.testing.assert_array_equal(qd1, qd2)
+    Q, QD, T = rng.uniform(-2, 2, (3, 6)), rng.normal(size=(3, 6)), 20 * rng.normal(size=(3, 6))
+    AB = m.step_derivatives(Q, QD, T, dt, substeps, method, damping=r.damping)
+    for i in range(3):
+        for a, b in zip(AB, m.step_derivatives(Q[i], QD[i], T[i], dt, substeps, method, damping=r.damping),
+                        strict=True):  # fmt: skip
+            np.testing.assert_array_equal(a[i], b)
+
+
+def test_step_derivatives_check_their_arguments():
+    m = compile_model(robots.planar_2r(), progress=False)
+    z = np.zeros(2)
+    with pytest.raises(ValueError, match="method must be one of"):
+        m.step_derivatives(z, z, z, 0.01, method="midpoint")
+    with pytest.raises(ValueError, match="dt must be a positive number"):
+        m.step_derivatives(z, z, z, -1.0)
+    with pytest.raises(ValueError, match="q, qd and tau must share a shape"):
+        m.step_derivatives(z, z, np.zeros(3), 0.01)
+    with pytest.raises(ValueError, match="damping must be finite and non-negative"):
+        m.step_derivatives(z, z, z, 0.01, damping=[-1, 0])

@@ -13,7 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-__all__ = ["ROOT", "run"]
+__all__ = ["ROOT", "cold", "run"]
 
 #: the repository: the working folder of a child, so that ``benchmarks`` is importable there
 ROOT = Path(__file__).resolve().parents[2]
@@ -30,3 +30,15 @@ def run(name: str, *args, cache=None) -> dict:
     if p.returncode:
         raise RuntimeError(f"benchmarks.fresh.{name} {' '.join(map(str, args))} failed:\n{p.stderr[-3000:]}")
     return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def cold(name: str, *args, repeat: int = 2) -> dict:
+    """:func:`run` of ``name`` with ``args`` in a fresh process with an empty cache each time, the faster (by its
+    ``"first_call"``) of ``repeat`` runs."""
+    import tempfile
+
+    runs = []
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory() as cache:
+            runs.append(run(name, *args, cache=cache))
+    return min(runs, key=lambda r: r["first_call"])

@@ -334,6 +334,13 @@ class CompiledModel:
             self._parametric = self._part("parametric")
         return self._parametric
 
+    @property
+    def derivative_kernels(self) -> KernelSet:
+        """The raw kernels of the derivatives module (:mod:`~mr_gym.symbolic.compiler.template_derivatives`:
+        ``inverse_dynamics_derivatives_1`` / ``_b``, ``forward_dynamics_derivatives_1`` / ``_b``,
+        ``step_derivatives_1`` / ``_b``, ``rollout``), generated and compiled on first use."""
+        return self._part("derivatives")
+
     def parametric_kernels_for(self, free) -> KernelSet:
         """The kernels of a sparser parametric module: one that reads only the inertial parameters ``free`` (a
         boolean array of ``10 n``) and takes every other one as 0, so that it has fewer operations to compile and
@@ -580,7 +587,7 @@ class CompiledModel:
         return self._derivatives("forward_dynamics_derivatives", q, qd, tau)
 
     def _derivatives(self, name, *args):
-        kernels = self._part("derivatives")
+        kernels = self.derivative_kernels
         try:  # fast path, one state of float64 arrays
             for a in args:
                 if a.shape != self._vec:
@@ -620,12 +627,7 @@ class CompiledModel:
         and ``qd`` are advanced in place (and returned), which simulators use
         to avoid copies.
         """
-        if method not in _METHODS:
-            raise ValueError(f"method must be one of {sorted(_METHODS)}; got {method!r}")
-        if not (dt > 0 and np.isfinite(dt)):
-            raise ValueError(f"dt must be a positive number; got {dt!r}")
-        if int(substeps) != substeps or substeps < 1:
-            raise ValueError(f"substeps must be a positive integer; got {substeps!r}")
+        b = self.step_arguments(dt, substeps, method, damping)
         if inplace:
             for name, a in (("q", q), ("qd", qd)):
                 if not (
@@ -635,14 +637,7 @@ class CompiledModel:
         else:
             q = np.array(q, dtype=np.float64, order="C")
             qd = np.array(qd, dtype=np.float64, order="C")
-        tau = np.ascontiguousarray(tau, dtype=np.float64)
-        if q.shape != qd.shape or q.shape != tau.shape or q.shape[-1:] != (self.n,) or q.ndim > 2:
-            raise ValueError(
-                f"q, qd and tau must share a shape ({self.n},) or (B, {self.n}); got {q.shape}, {qd.shape}, {tau.shape}"
-            )
-        b = np.zeros(self.n) if damping is None else np.array(np.broadcast_to(damping, (self.n,)), dtype=np.float64)
-        if not (np.all(np.isfinite(b)) and np.all(b >= 0)):
-            raise ValueError(f"damping must be finite and non-negative; got {damping!r}")
+        tau = self._step_torques(q, qd, tau)
         one = q.ndim == 1
         if params is None:
             self.kernels["step_1" if one else "step_b"](q, qd, tau, b, float(dt), int(substeps), _METHODS[method])
@@ -651,6 +646,54 @@ class CompiledModel:
             kern = self.parametric_kernels["step_p_1" if one else "step_p_b"]
             self._ran(kern(q, qd, tau, b, p, float(dt), int(substeps), _METHODS[method]), p)  # q, qd untouched if not
         return q, qd
+
+    def step_derivatives(self, q, qd, tau, dt: float, substeps: int = 1, method: str = "rk4", damping=None):
+        """The linearization of :meth:`step` (the same arguments; what the environments integrate): ``(A, B)``
+        with ``A = d(q', qd')/d(q, qd)`` ``(2n, 2n)`` and ``B = d(q', qd')/dtau`` ``(2n, n)``, or ``(B, 2n, 2n)``,
+        ``(B, 2n, n)`` for a batch, of exactly the discrete map: semi-implicit Euler with its implicit damping
+        (``qd' = qd + h a``, ``q' = q + h qd'``, ``(M + h B) a = tau - h(q, qd) - B qd``), or the four stages of
+        RK4, each substep by the chain rule through :meth:`forward_dynamics_derivatives`' partials. Joint-limit
+        stops, which an environment applies after the step, are not part of it."""
+        _, _, P = self.step_with_derivatives(q, qd, tau, dt, substeps, method, damping)
+        n = self.n
+        return P[..., : 2 * n], P[..., 2 * n :]
+
+    def step_with_derivatives(self, q, qd, tau, dt: float, substeps: int = 1, method: str = "rk4", damping=None):
+        """:meth:`step` and :meth:`step_derivatives` in one pass: ``(q', qd', P)``, ``P = [A B]`` ``(2n, 3n)`` (or a
+        batch), the new state bit-identical to :meth:`step`'s (a trajectory optimiser's rollout and its
+        linearization at once)."""
+        b = self.step_arguments(dt, substeps, method, damping)
+        q = np.array(q, dtype=np.float64, order="C")
+        qd = np.array(qd, dtype=np.float64, order="C")
+        tau = self._step_torques(q, qd, tau)
+        one = q.ndim == 1
+        n = self.n
+        P = np.empty((2 * n, 3 * n) if one else (q.shape[0], 2 * n, 3 * n))
+        kern = self.derivative_kernels["step_derivatives_1" if one else "step_derivatives_b"]
+        kern(q, qd, tau, b, float(dt), int(substeps), _METHODS[method], P)
+        return q, qd, P
+
+    def step_arguments(self, dt, substeps=1, method="rk4", damping=None) -> np.ndarray:
+        """:meth:`step`'s arguments checked (a ``ValueError`` naming the bad one) and its damping as the kernels take
+        it: a float64 array ``(n,)`` (a controller that calls the raw kernels, :attr:`derivative_kernels`)."""
+        if method not in _METHODS:
+            raise ValueError(f"method must be one of {sorted(_METHODS)}; got {method!r}")
+        if not (dt > 0 and np.isfinite(dt)):
+            raise ValueError(f"dt must be a positive number; got {dt!r}")
+        if int(substeps) != substeps or substeps < 1:
+            raise ValueError(f"substeps must be a positive integer; got {substeps!r}")
+        b = np.zeros(self.n) if damping is None else np.array(np.broadcast_to(damping, (self.n,)), dtype=np.float64)
+        if not (np.all(np.isfinite(b)) and np.all(b >= 0)):
+            raise ValueError(f"damping must be finite and non-negative; got {damping!r}")
+        return b
+
+    def _step_torques(self, q, qd, tau) -> np.ndarray:
+        tau = np.ascontiguousarray(tau, dtype=np.float64)
+        if q.shape != qd.shape or q.shape != tau.shape or q.shape[-1:] != (self.n,) or q.ndim > 2:
+            raise ValueError(
+                f"q, qd and tau must share a shape ({self.n},) or (B, {self.n}); got {q.shape}, {qd.shape}, {tau.shape}"
+            )
+        return tau
 
 
 _PROJECT_IMPORT = re.compile(r"^from (mr_gym(?:\.\w+)+) import", re.M)

@@ -15,7 +15,7 @@ import math
 import numpy as np
 import symengine as se
 
-__all__ = ["Printer", "kernel_source", "local_name", "straight_line", "unpack"]
+__all__ = ["Printer", "kernel_source", "local_name", "program_lines", "straight_line", "unpack"]
 
 _FUNCS = {"sin": "sin", "cos": "cos", "tan": "tan", "exp": "exp", "log": "log", "Abs": "abs"}
 
@@ -77,6 +77,38 @@ def straight_line(outputs, names, indent="    ") -> list[str]:
         names[sym] = f"x{i}"
         lines.append(f"{indent}x{i} = {code}")
     lines += [f"{indent}{t} = {pr(e)}" for t, e in zip(targets, reduced, strict=True)]
+    return lines
+
+
+def program_lines(statements, outputs, names, indent="    ") -> list[str]:
+    """Lines of a straight-line program: ``statements`` ``(symbol, expr)`` in order (each may use the symbols
+    before it), then ``outputs`` ``(target, expr)``, after one more common-subexpression pass over all of them
+    (temporaries ``y0``, ``y1``, ...; each statement's symbol printed as its own name ``str(symbol)``)."""
+    exprs = [e for _, e in statements] + [e for _, e in outputs]
+    reps, reduced = se.cse(exprs)
+    value = dict(reps)
+    names = dict(names)
+    for sym, _ in statements:
+        names[sym] = str(sym)
+    pr = Printer(names)
+    lines = []
+
+    def need(e):
+        """Emit the new temporaries ``e`` uses, each after those it uses (in order of first use: a temporary of
+        statement ``j`` holds only symbols of the statements before ``j``)."""
+        for a in sorted(e.free_symbols - names.keys(), key=str):
+            if a in value and a not in names:  # (an earlier one's dependencies may have emitted it)
+                need(value[a])
+                names[a] = f"y{len(lines)}"
+                lines.append(f"{indent}{names[a]} = {pr(value[a])}")
+
+    k = len(statements)
+    for (sym, _), e in zip(statements, reduced[:k], strict=True):
+        need(e)
+        lines.append(f"{indent}{sym} = {pr(e)}")
+    for (t, _), e in zip(outputs, reduced[k:], strict=True):
+        need(e)
+        lines.append(f"{indent}{t} = {pr(e)}")
     return lines
 
 

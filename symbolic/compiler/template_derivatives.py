@@ -23,7 +23,7 @@ import numpy as np
 
 # isort: split
 # -- template --
-from mr_gym.symbolic.compiler.template import N, bias_1, helper, kernel  # the unit model: M = I, h = 0
+from mr_gym.symbolic.compiler.template import N, bias_1, helper, integrate, kernel  # the unit model: M = I, h = 0
 from mr_gym.symbolic.jit.linalg import cholesky_inplace, cholesky_solve_inplace
 
 
@@ -50,37 +50,132 @@ def mass_matrix_into(q, M, hw):
 
 
 @helper
-def fd_partials(q, qd, tau, dq, dqd, Minv, L, col):
-    """``dqdd/dq``, ``dqdd/dqd`` (into ``dq``, ``dqd``) and ``M^-1`` (module doc); ``L`` (N, N) and ``col`` (N,)
-    are work arrays. NaN everywhere if ``M`` is not positive definite."""
+def accel_partials(q, qd, tau, b, h, a, aq, aqd, G, L, col):
+    """``a = (M + h B)^-1 (tau - h(q, qd) - B qd)`` (the template's ``solve_fd``: ``B = diag(b)`` the viscous
+    damping, ``h`` the step semi-implicit Euler treats it implicitly with, 0 for forward dynamics) into ``a``, and
+    its partials ``da/dq = -K^-1 dID/dq``, ``da/dqd = -K^-1 (dID/dqd + B)``, ``da/dtau = K^-1`` (``K = M + h B``;
+    ``ID`` the torques at ``qdd = a``: differentiate ``ID(q, qd, a) + B (qd + h a) = tau``) into ``aq``, ``aqd``,
+    ``G``. ``L`` (N, N) and ``col`` (N,) are work arrays; NaN everywhere if ``K`` is not positive definite."""
     bias_1(q, qd, L, col, None)
+    for j in range(N):
+        L[j, j] += h * b[j]
     if not cholesky_inplace(L, N):
         for i in range(N):
+            a[i] = np.nan
             for j in range(N):
-                dq[i, j] = np.nan
-                dqd[i, j] = np.nan
-                Minv[i, j] = np.nan
+                aq[i, j] = np.nan
+                aqd[i, j] = np.nan
+                G[i, j] = np.nan
         return
     for i in range(N):
-        col[i] = tau[i] - col[i]
-    cholesky_solve_inplace(L, col, N)  # qdd
-    id_partials(q, qd, col, dq, dqd)
+        a[i] = tau[i] - col[i] - b[i] * qd[i]
+    cholesky_solve_inplace(L, a, N)
+    id_partials(q, qd, a, aq, aqd)
     for k in range(N):
+        aqd[k, k] += b[k]
         for i in range(N):
-            col[i] = -dq[i, k]
+            col[i] = -aq[i, k]
         cholesky_solve_inplace(L, col, N)
         for i in range(N):
-            dq[i, k] = col[i]
+            aq[i, k] = col[i]
         for i in range(N):
-            col[i] = -dqd[i, k]
+            col[i] = -aqd[i, k]
         cholesky_solve_inplace(L, col, N)
         for i in range(N):
-            dqd[i, k] = col[i]
+            aqd[i, k] = col[i]
         for i in range(N):
             col[i] = 1.0 if i == k else 0.0
         cholesky_solve_inplace(L, col, N)
         for i in range(N):
-            Minv[i, k] = col[i]
+            G[i, k] = col[i]
+
+
+@helper
+def chain(out, aq, aqd, G, Pq, Pqd):
+    """``out = aq Pq + aqd Pqd + G E``: the derivative (N, 3N) of an acceleration with the partials ``aq``,
+    ``aqd``, ``G`` at a state whose derivatives with respect to ``(q0, qd0, tau)`` are ``Pq``, ``Pqd`` (N, 3N);
+    ``E = [0 0 1]`` picks ``tau``, which is constant over the step."""
+    for i in range(N):
+        for c in range(3 * N):
+            s = 0.0
+            for k in range(N):
+                s += aq[i, k] * Pq[k, c] + aqd[i, k] * Pqd[k, c]
+            out[i, c] = s
+        for c in range(N):
+            out[i, 2 * N + c] += G[i, c]
+
+
+@helper
+def step_partials(q, qd, tau, b, dt, substeps, method, P, w, m, v):
+    """The step of the template's ``integrate`` (the same arithmetic, so it leaves the same ``q``, ``qd``), with
+    the derivative of its result with respect to ``(q, qd, tau)`` into ``P`` (2N, 3N): ``A = P[:, :2N]``,
+    ``B = P[:, 2N:]``, by the chain rule through each substep (semi-implicit Euler: ``qd' = qd + h a``,
+    ``q' = q + h qd'``, the damping implicit; RK4: its four stages, the damping ``-b qd`` in each). ``w`` (8, N, 3N),
+    ``m`` (4, N, N) and ``v`` (9, N) are work arrays. Joint stops are not part of it (an environment's clamp at a
+    limit is not differentiable there)."""
+    for i in range(2 * N):
+        for c in range(3 * N):
+            P[i, c] = 1.0 if i == c else 0.0
+    Pq, Pqd = P[:N], P[N:]
+    aq, aqd, G, L = m[0], m[1], m[2], m[3]
+    a1, a2, a3, a4, qs, qds, sq, sqd, col = v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8]
+    d1, d2, d3, d4, dqs, dqds, dsq, dsqd = w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7]
+    h = dt / substeps
+    for _ in range(substeps):
+        if method == 0:
+            accel_partials(q, qd, tau, b, h, a1, aq, aqd, G, L, col)
+            chain(d1, aq, aqd, G, Pq, Pqd)
+            for i in range(N):
+                qd[i] += h * a1[i]
+                q[i] += h * qd[i]
+                for c in range(3 * N):
+                    Pqd[i, c] += h * d1[i, c]
+                    Pq[i, c] += h * Pqd[i, c]
+            continue
+        accel_partials(q, qd, tau, b, 0.0, a1, aq, aqd, G, L, col)
+        chain(d1, aq, aqd, G, Pq, Pqd)
+        for i in range(N):
+            qs[i] = q[i] + 0.5 * h * qd[i]
+            qds[i] = qd[i] + 0.5 * h * a1[i]
+            sq[i] = qd[i]
+            sqd[i] = a1[i]
+            for c in range(3 * N):
+                dqs[i, c] = Pq[i, c] + 0.5 * h * Pqd[i, c]
+                dqds[i, c] = Pqd[i, c] + 0.5 * h * d1[i, c]
+                dsq[i, c] = Pqd[i, c]
+                dsqd[i, c] = d1[i, c]
+        accel_partials(qs, qds, tau, b, 0.0, a2, aq, aqd, G, L, col)
+        chain(d2, aq, aqd, G, dqs, dqds)
+        for i in range(N):
+            sq[i] += 2.0 * qds[i]
+            sqd[i] += 2.0 * a2[i]
+            qs[i] = q[i] + 0.5 * h * qds[i]
+            qds[i] = qd[i] + 0.5 * h * a2[i]
+            for c in range(3 * N):
+                dsq[i, c] += 2.0 * dqds[i, c]
+                dsqd[i, c] += 2.0 * d2[i, c]
+                dqs[i, c] = Pq[i, c] + 0.5 * h * dqds[i, c]
+                dqds[i, c] = Pqd[i, c] + 0.5 * h * d2[i, c]
+        accel_partials(qs, qds, tau, b, 0.0, a3, aq, aqd, G, L, col)
+        chain(d3, aq, aqd, G, dqs, dqds)
+        for i in range(N):
+            sq[i] += 2.0 * qds[i]
+            sqd[i] += 2.0 * a3[i]
+            qs[i] = q[i] + h * qds[i]
+            qds[i] = qd[i] + h * a3[i]
+            for c in range(3 * N):
+                dsq[i, c] += 2.0 * dqds[i, c]
+                dsqd[i, c] += 2.0 * d3[i, c]
+                dqs[i, c] = Pq[i, c] + h * dqds[i, c]
+                dqds[i, c] = Pqd[i, c] + h * d3[i, c]
+        accel_partials(qs, qds, tau, b, 0.0, a4, aq, aqd, G, L, col)
+        chain(d4, aq, aqd, G, dqs, dqds)
+        for i in range(N):
+            q[i] += h / 6.0 * (sq[i] + qds[i])
+            qd[i] += h / 6.0 * (sqd[i] + a4[i])
+            for c in range(3 * N):
+                Pq[i, c] += h / 6.0 * (dsq[i, c] + dqds[i, c])
+                Pqd[i, c] += h / 6.0 * (dsqd[i, c] + d4[i, c])
 
 
 _ONE = "void(float64[::1], float64[::1], float64[::1], float64[:, ::1], float64[:, ::1], float64[:, ::1])"
@@ -106,12 +201,72 @@ def inverse_dynamics_derivatives_b(q, qd, qdd, dq, dqd, M):
 @kernel(_ONE)
 def forward_dynamics_derivatives_1(q, qd, tau, dq, dqd, Minv):
     """``dqdd/dq``, ``dqdd/dqd`` and ``M^-1 = dqdd/dtau`` of ``qdd = M(q)^-1 (tau - h(q, qd))`` (ch 8.3.3)."""
-    fd_partials(q, qd, tau, dq, dqd, Minv, np.empty((N, N)), np.empty(N))
+    accel_partials(q, qd, tau, np.zeros(N), 0.0, np.empty(N), dq, dqd, Minv, np.empty((N, N)), np.empty(N))
 
 
 @kernel(_MANY)
 def forward_dynamics_derivatives_b(q, qd, tau, dq, dqd, Minv):
     L = np.empty((N, N))
     col = np.empty(N)
+    a = np.empty(N)
+    b0 = np.zeros(N)
     for b in range(q.shape[0]):
-        fd_partials(q[b], qd[b], tau[b], dq[b], dqd[b], Minv[b], L, col)
+        accel_partials(q[b], qd[b], tau[b], b0, 0.0, a, dq[b], dqd[b], Minv[b], L, col)
+
+
+_STEP = "float64[::1], float64, int64, int64"
+
+
+@kernel(f"void(float64[::1], float64[::1], float64[::1], {_STEP}, float64[:, ::1])")
+def step_derivatives_1(q, qd, tau, b, dt, substeps, method, P):
+    """:func:`step_partials`: ``q``, ``qd`` advanced in place, ``P = [A B]`` (2N, 3N) of the step."""
+    step_partials(q, qd, tau, b, dt, substeps, method, P, np.empty((8, N, 3 * N)), np.empty((4, N, N)),
+                  np.empty((9, N)))  # fmt: skip
+
+
+@kernel(f"void(float64[:, ::1], float64[:, ::1], float64[:, ::1], {_STEP}, float64[:, :, ::1])")
+def step_derivatives_b(q, qd, tau, b, dt, substeps, method, P):
+    w = np.empty((8, N, 3 * N))
+    m = np.empty((4, N, N))
+    v = np.empty((9, N))
+    for i in range(q.shape[0]):
+        step_partials(q[i], qd[i], tau[i], b, dt, substeps, method, P[i], w, m, v)
+
+
+@kernel(
+    "boolean(float64[::1], float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[:, :, ::1], float64[:, ::1], "
+    "float64, float64[::1], float64[::1], boolean, float64[::1], float64, int64, int64, float64[:, ::1])"
+)
+def rollout(x0, U, U_ref, k, K, X_ref, alpha, lo, hi, limited, b, dt, substeps, method, X):
+    """A trajectory optimiser's forward pass: ``X[0] = x0``, then for each step ``t`` the torques
+    ``U[t] = U_ref[t] + alpha k[t] + K[t] (X[t] - X_ref[t])`` (clipped into ``[lo, hi]`` if ``limited``) and the
+    template's ``integrate`` (the model's ``step``) to ``X[t + 1]`` (``X`` (T + 1, 2N), ``K`` (T, N, 2N)). False,
+    the rest of ``X`` NaN, at the first state that is not finite."""
+    Mw = np.empty((N, N))
+    work = np.empty((9, N))
+    q = x0[:N].copy()
+    qd = x0[N:].copy()
+    u = np.empty(N)
+    for i in range(2 * N):
+        X[0, i] = x0[i]
+    for t in range(U.shape[0]):
+        for i in range(N):
+            s = U_ref[t, i] + alpha * k[t, i]
+            for j in range(2 * N):
+                s += K[t, i, j] * (X[t, j] - X_ref[t, j])
+            if limited:
+                s = min(hi[i], max(lo[i], s))
+            u[i] = s
+            U[t, i] = s
+        integrate(q, qd, u, b, dt, substeps, method, Mw, work)
+        finite = True
+        for i in range(N):
+            X[t + 1, i] = q[i]
+            X[t + 1, N + i] = qd[i]
+            finite = finite and np.isfinite(qd[i]) and np.isfinite(q[i])
+        if not finite:
+            for r in range(t + 1, X.shape[0]):
+                for i in range(2 * N):
+                    X[r, i] = np.nan
+            return False
+    return True
