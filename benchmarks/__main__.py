@@ -2,12 +2,17 @@
 from the same numbers (:mod:`benchmarks.results`).
 
     python -m benchmarks [--ik-targets 1000] [--training RUN ...] [--no-docs]
+    python -m benchmarks --only parametric randomization derivatives
+
+``--only`` runs the named benchmarks alone and rewrites their blocks and their rows of the targets table, the rest
+of ``RESULTS.md`` kept (a machine without the trained runs the robustness and training rows read, say).
 """
 
 from __future__ import annotations
 
 import argparse
 import platform
+import re
 import time
 from pathlib import Path
 
@@ -15,6 +20,7 @@ from mr_gym import envs
 from mr_gym.envs import baselines
 
 from . import (
+    derivatives,
     dynamics,
     envs_speed,
     identification,
@@ -43,6 +49,40 @@ def _training(runs) -> list[dict] | None:
     return groups[0] if groups else None
 
 
+#: the benchmarks ``--only`` runs: name -> (run, the rows of the targets table from its numbers)
+ONLY = {
+    "parametric": (parametric.run, lambda r: results.parameter_targets(r, {}, {}, {})),
+    "randomization": (randomization.run, lambda r: results.parameter_targets({}, r, {}, {})),
+    "identification": (identification.run, lambda r: results.parameter_targets({}, {}, r, {})),
+    "derivatives": (derivatives.run, results.derivative_targets),
+}
+
+
+def only(names, docs: bool = True):
+    """Run the benchmarks ``names`` (:data:`ONLY`) and rewrite their blocks of ``RESULTS.md`` (and the pages that
+    hold them) and their rows of the targets block."""
+    path = HERE / "RESULTS.md"
+    text = path.read_text()
+    blocks, rows = {}, []
+    for name in names:
+        run, targets_of = ONLY[name]
+        body, numbers = run()
+        blocks[name] = results.block(name, body)
+        rows += targets_of(numbers)
+    current = re.search(r"<!-- results:targets -->\n(.*?)<!-- /results -->", text, re.S)
+    blocks["targets"] = results.block("targets", results.merge_targets(current[1], rows))
+    for name, new in blocks.items():
+        pattern = re.compile(rf"<!-- results:{name} -->\n.*?<!-- /results -->", re.S)
+        if not pattern.search(text):
+            raise SystemExit(f"{path} has no block {name!r}: run the whole of python -m benchmarks once")
+        text = pattern.sub(lambda _m, new=new: new, text)
+    path.write_text(text)
+    print(text)
+    if docs:
+        for page, done in results.sync_docs(blocks).items():
+            print(f"{page}: blocks rewritten: {', '.join(done)}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.splitlines()[0])
     ap.add_argument("--ik-targets", type=int, default=1000)
@@ -50,7 +90,11 @@ def main(argv=None):
     ap.add_argument("--training", nargs="*", type=Path, metavar="RUN",
                     help="run folders of PPO on mr/Reach2R-v0 for the headline (default: runs/reach2r-ppo-s*)")  # fmt: skip
     ap.add_argument("--no-docs", "--no-readme", action="store_true", help="write RESULTS.md only")
+    ap.add_argument("--only", nargs="+", choices=sorted(ONLY), metavar="NAME",
+                    help=f"run only these benchmarks ({', '.join(sorted(ONLY))}) and rewrite their blocks")  # fmt: skip
     args = ap.parse_args(argv)
+    if args.only:
+        return only(args.only, docs=not args.no_docs)
     dyn_text, build_text, dyn = dynamics.run()
     env_text, env = envs_speed.run()
     threads_text, threads = vector_threads.run()
@@ -64,6 +108,7 @@ def main(argv=None):
     random_text, random = randomization.run()
     ident_text, ident = identification.run()
     robust_text, robust = robustness.run(args.episodes)
+    deriv_text, deriv = derivatives.run()
     blocks = {
         "headline": results.headline(dyn, env, iks, _training(args.training)),
         "dynamics": dyn_text,
@@ -81,6 +126,7 @@ def main(argv=None):
         "randomization": random_text,
         "identification": ident_text,
         "robustness": robust_text,
+        "derivatives": deriv_text,
         "targets": results.targets(
             dyn,
             env,
@@ -91,7 +137,7 @@ def main(argv=None):
             warm,
             load,
             arms,
-            extra=results.parameter_targets(param, random, ident, robust),
+            extra=results.parameter_targets(param, random, ident, robust) + results.derivative_targets(deriv),
         ),
     }
     blocks = {k: results.block(k, v) for k, v in blocks.items()}
@@ -129,6 +175,8 @@ def main(argv=None):
         blocks["identification"],
         "### Randomized training and identified models on perturbed arms (`python -m benchmarks.robustness`)",
         blocks["robustness"],
+        "## Derivatives and trajectory optimisation (`python -m benchmarks.derivatives`)",
+        blocks["derivatives"],
         "## Targets",
         blocks["targets"],
     ]

@@ -42,12 +42,15 @@ def rate(env_id: str, num_envs: int, randomize=None, seconds: float = 1.5) -> fl
 DYNAMICS = PERTURBED  # payload, link masses, damping: the robustness experiment's arms
 
 
-def run(env_id: str = "mr/ReachUR5-v0", num_envs: int = 1024) -> tuple[str, dict]:
-    """The table, and the steps per second ``{"off", "dynamics", "every_field"}`` with the ratios to ``off``,
-    ``"ratio_dynamics"`` and ``"ratio"`` (every field; target: >= 0.8)."""
-    off = rate(env_id, num_envs)
-    dynamics = rate(env_id, num_envs, DYNAMICS)
-    every = rate(env_id, num_envs, RANDOMIZE)
+def run(env_id: str = "mr/ReachUR5-v0", num_envs: int = 1024, rounds: int = 3) -> tuple[str, dict]:
+    """The table, and the steps per second ``{"off", "dynamics", "every_field"}`` (the best of ``rounds``
+    interleaved measurements each) with the ratios to ``off``, ``"ratio_dynamics"`` and ``"ratio"`` (every field;
+    target: >= 0.8)."""
+    off = dynamics = every = 0.0
+    for _ in range(rounds):  # interleaved, the best of each: a shared machine's noise is one-sided
+        off = max(off, rate(env_id, num_envs))
+        dynamics = max(dynamics, rate(env_id, num_envs, DYNAMICS))
+        every = max(every, rate(env_id, num_envs, RANDOMIZE))
     rows = [
         [f"{env_id} x{num_envs}, nominal", f"{off:,.0f}", "1.00", ""],
         [f"{env_id} x{num_envs}, payload, link masses, damping", f"{dynamics:,.0f}", f"{dynamics / off:.2f}", ">= 0.8"],
@@ -55,7 +58,7 @@ def run(env_id: str = "mr/ReachUR5-v0", num_envs: int = 1024) -> tuple[str, dict
     ]
     text = (
         "Steps per second of the native vector env with and without randomization (random actions, the mean "
-        f"over 1.5 s; payload, link masses, damping: `{DYNAMICS}`; every field: `{RANDOMIZE}`):\n\n"
+        f"over 1.5 s, the best of {rounds} rounds, the three interleaved; payload, link masses, damping: `{DYNAMICS}`; every field: `{RANDOMIZE}`):\n\n"
         + table(["environment", "steps/s", "ratio", "target"], rows)
     )
     ratios = {"ratio_dynamics": dynamics / off, "ratio": every / off}

@@ -14,7 +14,7 @@ import numpy as np
 from . import training_results
 from .timing import table
 
-__all__ = ["ROOT", "block", "headline", "markdown_files", "sync_docs", "targets"]
+__all__ = ["ROOT", "block", "headline", "markdown_files", "merge_targets", "sync_docs", "targets"]
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -94,12 +94,39 @@ def targets(
             ("Panda batch of 1024 vs `aba`, per state", "<= 0.3x", panda["batch_us"] / panda["aba_us"], "{:.2f}x"),
         ]
     rows += extra or []
+    return table(TARGET_HEADER, target_lines(rows))
+
+
+TARGET_HEADER = ["target", "bound", "this run", "met"]
+
+
+def target_lines(rows) -> list[list[str]]:
+    """The targets table's rows of ``(name, bound, value, format)``: the value formatted, and whether it is met."""
     lines = []
     for name, bound, value, fmt in rows:
         op, limit = bound.split()[0], float(re.sub(r"[^\d.]", "", bound.split()[1]))
         met = value <= limit if op == "<=" else value >= limit
         lines.append([name, bound, fmt.format(value), "yes" if met else "**no**"])
-    return table(["target", "bound", "this run", "met"], lines)
+    return lines
+
+
+def merge_targets(table_text: str, rows) -> str:
+    """The targets table ``table_text`` with ``rows`` (:func:`target_lines`' input) measured again: a row of the same
+    name replaced in place, a new one inserted after the row before it in ``rows`` (at the end if none)."""
+    lines = table_text.strip().splitlines()
+    head, body = lines[:2], lines[2:]
+    names = [line.split(" | ")[0].removeprefix("| ") for line in body]
+    after = len(body) - 1
+    for cells in target_lines(rows):
+        line = "| " + " | ".join(cells) + " |"
+        if cells[0] in names:
+            after = names.index(cells[0])
+            body[after] = line
+        else:
+            after += 1
+            body.insert(after, line)
+            names.insert(after, cells[0])
+    return "\n".join(head + body)
 
 
 def parameter_targets(param: dict, random: dict, ident: dict, robust: dict) -> list:
@@ -139,6 +166,30 @@ def parameter_targets(param: dict, random: dict, ident: dict, robust: dict) -> l
     if randomized and nominal:
         rows.append(("... minus the nominally trained policy on the same arms", ">= 1 %",
                      100 * float(np.mean(randomized["perturbed"]) - np.mean(nominal["perturbed"])), "{:+.0f} %"))  # fmt: skip
+    return rows
+
+
+def derivative_targets(deriv: dict) -> list:
+    """The rows of issue 22's numbers: the derivatives beside pinocchio's, iLQR beside Crocoddyl, the cold build."""
+    rows = []
+    for arm in ("ur5", "panda"):
+        d = deriv.get(arm)
+        if d:
+            rows += [
+                (f"{arm} forward-dynamics derivatives vs `computeABADerivatives`", "<= 1.0x",
+                 d["fd_us"] / d["aba_derivatives_us"], "{:.2f}x"),
+                (f"{arm} inverse-dynamics derivatives vs `computeRNEADerivatives`", "<= 1.0x",
+                 d["id_us"] / d["rnea_derivatives_us"], "{:.2f}x"),
+                (f"{arm} forward-dynamics derivatives, batch of 1024, per state vs one `computeABADerivatives`",
+                 "<= 0.3x", d["fd_batch_us"] / d["aba_derivatives_us"], "{:.2f}x"),
+                (f"{arm} iLQR reach, 100 steps: solve time vs Crocoddyl box-FDDP", "<= 2.0x",
+                 d["ilqr_seconds"] / d["crocoddyl_seconds"], "{:.2f}x"),
+                (f"{arm} iLQR final cost vs Crocoddyl's", "<= 1 %",
+                 100 * abs(d["ilqr_cost"] / d["crocoddyl_cost"] - 1), "{:.3f} %"),
+            ]  # fmt: skip
+    cold = deriv.get("cold_build")
+    if cold:
+        rows.append(("panda cold build with the derivatives vs without", "<= 2.0x", cold["ratio"], "{:.2f}x"))
     return rows
 
 

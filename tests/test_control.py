@@ -162,3 +162,19 @@ def test_ilqr_checks_its_arguments(ur5_reach):
         PoseCost(m, np.eye(3), q0)
     with pytest.raises(ValueError, match="w_torque must be positive"):
         PoseCost(m, np.eye(4), q0, w_torque=0.0)
+
+
+def test_the_example_plans_and_replays_a_reach():
+    """``python examples/ilqr_reach.py`` as a user runs it, in a fresh process: it converges and its replayed
+    plan ends on the pose."""
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    out = subprocess.run([sys.executable, str(root / "examples" / "ilqr_reach.py"), "ur5"], capture_output=True,
+                         text=True, timeout=600, check=True).stdout  # fmt: skip
+    position, rotation = map(float, re.search(r"final errors ([\d.]+) mm, ([\d.]+) mrad", out).groups())
+    assert position < 1.0 and rotation < 1.0, out
+    assert "iteration   1" in out

@@ -201,3 +201,22 @@ def test_step_derivatives_check_their_arguments():
         m.step_derivatives(z, z, np.zeros(3), 0.01)
     with pytest.raises(ValueError, match="damping must be finite and non-negative"):
         m.step_derivatives(z, z, z, 0.01, damping=[-1, 0])
+
+
+def test_the_derivatives_template_is_a_real_module():
+    """The derivatives template runs on its own with the template's unit model (``M = I``, ``h = 0``, the stand-in
+    ``id_partials`` zero): ``dqdd/dtau = 1`` and nothing else moves; its Euler step's ``A`` is that of a double
+    integrator."""
+    from mr_gym.symbolic.compiler import template_derivatives as t
+
+    n = t.N
+    z = np.zeros(n)
+    out = [np.empty((n, n)) for _ in range(3)]
+    t.forward_dynamics_derivatives_1(z, z, np.ones(n), *out)
+    np.testing.assert_array_equal(out[0], 0)
+    np.testing.assert_array_equal(out[2], np.eye(n))
+    P = np.empty((2 * n, 3 * n))
+    t.step_derivatives_1(z.copy(), z.copy(), np.ones(n), z, 0.1, 1, 0, P)
+    A, B = P[:, : 2 * n], P[:, 2 * n :]
+    np.testing.assert_allclose(A, np.block([[np.eye(n), 0.1 * np.eye(n)], [np.zeros((n, n)), np.eye(n)]]))
+    np.testing.assert_allclose(B, np.vstack([0.01 * np.eye(n), 0.1 * np.eye(n)]))

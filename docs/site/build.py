@@ -83,6 +83,10 @@ CHAPTERS = [
         (r"W P = Q R,\quad \pi_b = E\,\pi", "base parameters", ["base_parameters"]),
         (r"\min_{\pi_b} \lVert W_b\,\pi_b - \tau \rVert^2", "identification", ["excitation_trajectory", "differentiate", "identify", "identify_payload"]),
     ]),
+    ("12_derivatives_and_control", "Derivatives and control — linearize, balance, plan", [
+        (r"\tfrac{\partial\ddot\theta}{\partial x} = -M^{-1}\tfrac{\partial\tau}{\partial x}", "the derivatives of the dynamics", ["derive"]),
+        (r"u = -Kx,\quad P = A^TPA - A^TPB(R + B^TPB)^{-1}B^TPA + Q", "LQR", []),
+    ]),
 ]  # fmt: skip
 
 

@@ -25,7 +25,7 @@ a parametric one.
 from math import cos, exp, log, sin, sqrt, tan  # noqa: F401 - the generated kernels call them
 
 import numpy as np
-from numba import njit
+from numba import njit, prange  # noqa: F401 - prange: the derivatives module's batch kernels
 
 from mr_gym.symbolic.jit.linalg import cholesky_inplace, cholesky_solve_inplace
 
@@ -33,11 +33,14 @@ N = 2  # the generator writes the robot's joint count here
 SIGNATURES = {}  # name -> numba signature; compiled by the builder, loaded from numba's cache afterwards
 
 
-def kernel(signature):
-    """Register ``fn`` under its numba ``signature`` and wrap it in a cached, GIL-free ``njit``."""
+def kernel(signature, parallel=False):
+    """Register ``fn`` under its numba ``signature`` and wrap it in a cached, GIL-free ``njit`` (``parallel``: its
+    ``prange`` loops across numba's threads)."""
 
     def register(fn):
         SIGNATURES[fn.__name__] = signature
+        if parallel:
+            return njit(cache=True, nogil=True, error_model="numpy", parallel=True)(fn)
         return helper(fn)
 
     return register

@@ -16,14 +16,15 @@ Forward dynamics' derivatives follow from inverse dynamics' by the chain rule th
     dqdd/dq = -M^-1 dID/dq,   dqdd/dqd = -M^-1 dID/dqd,   dqdd/dtau = M^-1,
 
 the partials of ``ID`` taken at that ``qdd`` (Carpentier and Mansard, RSS 2018, eq 7; ``ID`` is linear in ``qdd``
-with the slope ``M``). One factorisation ``M = L L^T`` serves the ``2 N + N`` right-hand sides.
+with the slope ``M``). One factorisation ``M = L L^T`` serves the ``2 N + N`` right-hand sides. The batch kernels
+run their states across numba's threads, :data:`CHUNK` at a time.
 """
 
 import numpy as np
 
 # isort: split
 # -- template --
-from mr_gym.symbolic.compiler.template import N, bias_1, helper, integrate, kernel  # the unit model: M = I, h = 0
+from mr_gym.symbolic.compiler.template import N, bias_1, helper, integrate, kernel, prange  # unit model: M = I, h = 0
 from mr_gym.symbolic.jit.linalg import cholesky_inplace, cholesky_solve_inplace
 
 
@@ -190,12 +191,18 @@ def inverse_dynamics_derivatives_1(q, qd, qdd, dq, dqd, M):
     mass_matrix_into(q, M, np.empty(N))
 
 
-@kernel(_MANY)
+#: states a thread takes at a time in the batch kernels (their ``prange`` over chunks)
+CHUNK = 32
+
+
+@kernel(_MANY, parallel=True)
 def inverse_dynamics_derivatives_b(q, qd, qdd, dq, dqd, M):
-    hw = np.empty(N)
-    for b in range(q.shape[0]):
-        id_partials(q[b], qd[b], qdd[b], dq[b], dqd[b])
-        mass_matrix_into(q[b], M[b], hw)
+    B = q.shape[0]
+    for c in prange((B + CHUNK - 1) // CHUNK):
+        hw = np.empty(N)
+        for b in range(c * CHUNK, min(B, (c + 1) * CHUNK)):
+            id_partials(q[b], qd[b], qdd[b], dq[b], dqd[b])
+            mass_matrix_into(q[b], M[b], hw)
 
 
 @kernel(_ONE)
@@ -204,14 +211,16 @@ def forward_dynamics_derivatives_1(q, qd, tau, dq, dqd, Minv):
     accel_partials(q, qd, tau, np.zeros(N), 0.0, np.empty(N), dq, dqd, Minv, np.empty((N, N)), np.empty(N))
 
 
-@kernel(_MANY)
+@kernel(_MANY, parallel=True)
 def forward_dynamics_derivatives_b(q, qd, tau, dq, dqd, Minv):
-    L = np.empty((N, N))
-    col = np.empty(N)
-    a = np.empty(N)
-    b0 = np.zeros(N)
-    for b in range(q.shape[0]):
-        accel_partials(q[b], qd[b], tau[b], b0, 0.0, a, dq[b], dqd[b], Minv[b], L, col)
+    B = q.shape[0]
+    for c in prange((B + CHUNK - 1) // CHUNK):
+        L = np.empty((N, N))
+        col = np.empty(N)
+        a = np.empty(N)
+        b0 = np.zeros(N)
+        for b in range(c * CHUNK, min(B, (c + 1) * CHUNK)):
+            accel_partials(q[b], qd[b], tau[b], b0, 0.0, a, dq[b], dqd[b], Minv[b], L, col)
 
 
 _STEP = "float64[::1], float64, int64, int64"
@@ -224,13 +233,15 @@ def step_derivatives_1(q, qd, tau, b, dt, substeps, method, P):
                   np.empty((9, N)))  # fmt: skip
 
 
-@kernel(f"void(float64[:, ::1], float64[:, ::1], float64[:, ::1], {_STEP}, float64[:, :, ::1])")
+@kernel(f"void(float64[:, ::1], float64[:, ::1], float64[:, ::1], {_STEP}, float64[:, :, ::1])", parallel=True)
 def step_derivatives_b(q, qd, tau, b, dt, substeps, method, P):
-    w = np.empty((8, N, 3 * N))
-    m = np.empty((4, N, N))
-    v = np.empty((9, N))
-    for i in range(q.shape[0]):
-        step_partials(q[i], qd[i], tau[i], b, dt, substeps, method, P[i], w, m, v)
+    B = q.shape[0]
+    for c in prange((B + CHUNK - 1) // CHUNK):
+        w = np.empty((8, N, 3 * N))
+        m = np.empty((4, N, N))
+        v = np.empty((9, N))
+        for i in range(c * CHUNK, min(B, (c + 1) * CHUNK)):
+            step_partials(q[i], qd[i], tau[i], b, dt, substeps, method, P[i], w, m, v)
 
 
 @kernel(
