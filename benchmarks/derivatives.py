@@ -12,6 +12,7 @@ import time
 import numpy as np
 import pinocchio as pin
 
+from mr_gym.envs import baselines
 from mr_gym.symbolic.control import PoseCost, ilqr
 from mr_gym.symbolic.robots import to_pinocchio
 
@@ -89,7 +90,7 @@ def solve_crocoddyl(problem, us0, iterations: int = 200):
     return seconds, solver.cost, np.array(solver.xs), np.array(solver.us), solver.iter
 
 
-def run(batch: int = 1024) -> tuple[str, dict]:
+def run(batch: int = 1024, episodes: int = 100) -> tuple[str, dict]:
     """The derivatives table and the measured numbers."""
     rows, res = [], {}
     for name in ARMS:
@@ -136,6 +137,14 @@ def run(batch: int = 1024) -> tuple[str, dict]:
             [f"{name}: iLQR final cost (Crocoddyl's cost of our trajectory: {same:.6g})", f"{ours.cost:.6g}",
              f"{croc[1]:.6g}", f"{ours.cost / croc[1]:.4f}", "within 1 %"],
         ]  # fmt: skip
+    for env_id in ("mr/ReachUR5-v0", "mr/ReachPanda-v0"):
+        planned = baselines.evaluate(env_id, baselines.PlannedReacher, episodes=episodes)
+        rate = baselines.evaluate(env_id, baselines.ResolvedRateReacher, episodes=episodes)
+        res[env_id] = {"planned": planned, "resolved_rate": rate}
+        rows.append([f"`{env_id}`, {episodes} seeded targets: iLQR planned through the env's physics and tracked in it "
+                     "(`baselines.PlannedReacher`)", f"{100 * planned['success_rate']:.0f} % (final error "
+                     f"{planned['final_error']:.1e} m)", f"model-based reacher {100 * rate['success_rate']:.0f} % "
+                     f"({rate['final_error']:.1e} m)", "-", "-"])  # fmt: skip
     cold = {kind: fresh.cold("derivatives_build", "panda", kind) for kind in ("baked", "derivatives")}
     cold["ratio"] = cold["derivatives"]["first_call"] / cold["baked"]["first_call"]
     res["cold_build"] = cold

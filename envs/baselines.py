@@ -9,6 +9,8 @@
   stretched arm, whose tip Jacobian has lost rank) or one at a joint stop, where resolved rate stalls.
 - :class:`ComputedTorqueTracker`: ``tau = M(q)(qdd_d + K_p e + K_i int e + K_d e_dot) + h(q, qd) + b qd``
   (ch 11, eq 11.35), ``h = c + g`` from the compiled model.
+- :class:`PlannedReacher`: an iLQR plan of the whole reach through the env's own physics (the exact derivatives of
+  its step, :mod:`mr_gym.symbolic.control`), tracked with the plan's feedback gains.
 - :class:`RandomPolicy`: uniform actions, the floor any learner must beat.
 
 ``python -m mr_gym.envs.baselines`` evaluates all three on every registered env over
@@ -28,7 +30,15 @@ from mr_gym.symbolic import vec_to_so3, wrap_angles
 
 from .tasks.track import TrackTask
 
-__all__ = ["ComputedTorqueTracker", "RandomPolicy", "ResolvedRateReacher", "baseline_for", "evaluate", "main"]
+__all__ = [
+    "ComputedTorqueTracker",
+    "PlannedReacher",
+    "RandomPolicy",
+    "ResolvedRateReacher",
+    "baseline_for",
+    "evaluate",
+    "main",
+]
 
 
 def _to_action(physics, tau):
@@ -36,6 +46,14 @@ def _to_action(physics, tau):
     if physics.gravity_compensation:
         tau = tau - physics.model.gravity_forces(physics.q[0])
     return np.clip(tau / physics.tau_limits, -1.0, 1.0).astype(np.float32)
+
+
+def _new_target(policy, target, time) -> bool:
+    """Whether a reacher meets a new episode (its clock went back) or a new target since its last call, which it
+    then records (``policy._planned_for``)."""
+    last = policy._planned_for
+    policy._planned_for = (target.copy(), time)
+    return last is None or time <= last[1] or not np.array_equal(target, last[0])
 
 
 class ResolvedRateReacher:
@@ -117,13 +135,8 @@ class ResolvedRateReacher:
         task, t = self.task, self.task.physics
         q, qd = t.q[0], t.qd[0]
         target = task.target[0]
-        if (
-            self._planned_for is None
-            or t.t[0] <= self._planned_for[1]
-            or not np.array_equal(target, self._planned_for[0])
-        ):  # a new episode (or a new target): solve for its joint goal
+        if _new_target(self, target, t.t[0]):  # a new episode (or a new target): solve for its joint goal
             self.goal = self.plan(q, target)
-        self._planned_for = (target.copy(), t.t[0])
         if self.goal is not None:
             qd_des = self.kp * self._travel(q, self.goal)[0]
         else:
@@ -176,6 +189,50 @@ class ComputedTorqueTracker:
         params, damping = self._model("params", self.params), self._model("damping", self.damping)
         b = t.sim.damping if damping is None else damping
         tau = t.model.inverse_dynamics(q, qd, qdd, params=params) + b * qd  # M qdd + c + g, and the damping
+        return _to_action(t, tau)
+
+
+class PlannedReacher:
+    """Reaching by trajectory optimisation (torque control): at each episode's start, an iLQR plan of ``horizon``
+    steps from the arm's state to the target (:func:`mr_gym.symbolic.control.ilqr` over the env's own physics: its
+    ``dt``, substeps, integrator, damping and torque limits; :class:`~mr_gym.symbolic.control.PoseCost` on the tip's
+    position), tracked with the plan's feedback gains ``tau_k + K_k (x - x_k)`` (the angle errors the short way
+    round); after the plan, computed torque holds its last configuration. The plan knows the whole reach's
+    dynamics; the env runs its own physics, so the gains absorb what differs (the joint stops, rounding)."""
+
+    def __init__(self, env, horizon: int = 50, w_state: float = 1.0, kp: float = 25.0, kv: float = 10.0):
+        self.task = env.unwrapped.task
+        if self.task.physics.control != "torque":
+            raise ValueError("PlannedReacher plans torques: make the env with control='torque'")
+        self.horizon, self.w_state, self.kp, self.kv = horizon, w_state, kp, kv
+        self.plan = None
+        self._k = 0
+        self._planned_for = None
+
+    def _new_plan(self, q, qd, target):
+        from mr_gym.symbolic.control import PoseCost, ilqr
+
+        t = self.task.physics
+        goal = np.eye(4)
+        goal[:3, 3] = t.model.fk(q)[:3, 3]
+        goal[self.task.dims, 3] = target  # a planar arm's target fixes its plane's coordinates only
+        cost = PoseCost(t.model, goal, q, w_state=self.w_state, w_rotation=0.0, w_velocity=1.0)
+        return ilqr(t.model, q, qd, cost, self.horizon, t.dt, substeps=t.substeps, method=t.sim.integrator,
+                    damping=t.sim.damping, tau_limits=t.tau_limits)  # fmt: skip
+
+    def __call__(self, obs=None):
+        task, t = self.task, self.task.physics
+        q, qd = t.q[0], t.qd[0]
+        target = task.target[0]
+        if _new_target(self, target, t.t[0]):  # a new episode (or a new target): plan it
+            self.plan, self._k = self._new_plan(q.copy(), qd.copy(), target), 0
+        p, k = self.plan, self._k
+        self._k += 1
+        if k < self.horizon:
+            tau = p.tau[k] + p.K[k] @ np.concatenate([wrap_angles(q - p.q[k]), qd - p.qd[k]])
+        else:  # hold the plan's end by computed torque
+            qdd = self.kp * wrap_angles(p.q[-1] - q) - self.kv * qd
+            tau = t.model.inverse_dynamics(q, qd, qdd) + t.sim.damping * qd
         return _to_action(t, tau)
 
 

@@ -178,3 +178,16 @@ def test_the_example_plans_and_replays_a_reach():
     position, rotation = map(float, re.search(r"final errors ([\d.]+) mm, ([\d.]+) mrad", out).groups())
     assert position < 1.0 and rotation < 1.0, out
     assert "iteration   1" in out
+
+
+def test_the_planned_reacher_reaches_in_the_env():
+    """``baselines.PlannedReacher``: an iLQR plan through ``mr/ReachUR5-v0``'s own physics each episode, tracked in
+    the env with its gains, reaches every one of 10 seeded targets; it refuses velocity control."""
+    from mr_gym.envs import baselines
+
+    res = baselines.evaluate("mr/ReachUR5-v0", baselines.PlannedReacher, episodes=10)
+    assert res["success_rate"] == 1.0, res
+    import gymnasium as gym
+
+    with pytest.raises(ValueError, match="control='torque'"):
+        baselines.PlannedReacher(gym.make("mr/ReachUR5-v0", control="velocity"))

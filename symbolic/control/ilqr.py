@@ -182,7 +182,9 @@ def ilqr(model, q0, qd0, cost, horizon: int, dt: float, *, tau_init=None, tau_li
     def total(X, U):
         if not np.all(np.isfinite(X)):
             return np.inf
-        return float(cost.running(X[:-1], U, dt)[0].sum() + cost.final(X[-1])[0])
+        with np.errstate(over="ignore", invalid="ignore"):  # a line-search trial that flew off: an infinite cost
+            J = float(cost.running(X[:-1], U, dt)[0].sum() + cost.final(X[-1])[0])
+        return J if np.isfinite(J) else np.inf
 
     bounds = (np.zeros(n), np.zeros(n)) if lo is None else (lo, hi)
     x0 = np.concatenate([q0, qd0])
