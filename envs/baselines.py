@@ -48,11 +48,9 @@ def _to_action(physics, tau):
     return np.clip(tau / physics.tau_limits, -1.0, 1.0).astype(np.float32)
 
 
-def _new_target(policy, target, time) -> bool:
-    """Whether a reacher meets a new episode (its clock went back) or a new target since its last call, which it
-    then records (``policy._planned_for``)."""
-    last = policy._planned_for
-    policy._planned_for = (target.copy(), time)
+def _new_target(last, target, time) -> bool:
+    """Whether a reacher that last planned for ``last`` (``(target, time)``, or ``None``) meets a new episode (its
+    clock went back) or a new target."""
     return last is None or time <= last[1] or not np.array_equal(target, last[0])
 
 
@@ -135,8 +133,9 @@ class ResolvedRateReacher:
         task, t = self.task, self.task.physics
         q, qd = t.q[0], t.qd[0]
         target = task.target[0]
-        if _new_target(self, target, t.t[0]):  # a new episode (or a new target): solve for its joint goal
+        if _new_target(self._planned_for, target, t.t[0]):  # a new episode (or target): solve for its joint goal
             self.goal = self.plan(q, target)
+        self._planned_for = (target.copy(), t.t[0])
         if self.goal is not None:
             qd_des = self.kp * self._travel(q, self.goal)[0]
         else:
@@ -224,8 +223,9 @@ class PlannedReacher:
         task, t = self.task, self.task.physics
         q, qd = t.q[0], t.qd[0]
         target = task.target[0]
-        if _new_target(self, target, t.t[0]):  # a new episode (or a new target): plan it
+        if _new_target(self._planned_for, target, t.t[0]):  # a new episode (or a new target): plan it
             self.plan, self._k = self._new_plan(q.copy(), qd.copy(), target), 0
+        self._planned_for = (target.copy(), t.t[0])
         p, k = self.plan, self._k
         self._k += 1
         if k < self.horizon:

@@ -139,6 +139,21 @@ def test_chapter_11():
     _fails(E.check_exercise_11_2(1.5), "within 3 %")
     _fails(E.check_exercise_11_2(-1.0), "positive")
     _fails(E.check_exercise_11_2("heavy"), "numbers")
+
+
+def test_chapter_12():
+    """Example 8.1 by hand about upright (``theta_2 = 0``): ``M = [[m1 + 4 m2, 2 m2], [2 m2, m2]]`` with unit
+    lengths and ``dg/dq = -g [[m1 + 2 m2, m2], [m2, m2]]``; ``A = [[0, 1], [-M^-1 dg, 0]]`` has eigenvalues
+    ``+-sqrt(eig(-M^-1 dg))``."""
+    g = 9.81
+    M = np.array([[1 + 4, 2], [2, 1.0]])
+    dg = -g * np.array([[1 + 2, 1], [1, 1.0]])
+    rate = float(np.sqrt(np.max(np.linalg.eigvals(-np.linalg.solve(M, dg)).real)))
+    assert E.check_exercise_12_1(rate) and E.check_exercise_12_1(1.005 * rate)
+    _fails(E.check_exercise_12_1(rate**2), "square")
+    _fails(E.check_exercise_12_1(-rate), "stable")
+    _fails(E.check_exercise_12_1(2 * rate), "largest real eigenvalue")
+    _fails(E.check_exercise_12_1("fast"), "numbers")
     t, q, tau = E.mystery_payload_data()
     assert q.shape == tau.shape == (len(t), 6) and np.all(np.isfinite(tau))
 

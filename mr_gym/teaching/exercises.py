@@ -32,6 +32,7 @@ __all__ = [
     "check_exercise_10_2",
     "check_exercise_11_1",
     "check_exercise_11_2",
+    "check_exercise_12_1",
     "mystery_payload_data",
 ]
 
@@ -362,3 +363,28 @@ def check_exercise_11_2(mass) -> Verdict:
     if float(m) <= 0:
         return Verdict(ex, False, "a mass is positive: compare the measured torques with the arm's own model.")
     return Verdict(ex, False, "not within 3 %: filter the positions first (differentiate), then identify_payload.")
+
+
+def check_exercise_12_1(rate) -> Verdict:
+    """Derivatives and control, exercise 1: how fast the book's point-mass 2R arm (``L1 = L2 = 1`` m, ``m1 = m2 = 1``
+    kg, ``g = 9.81``) falls from upright: the largest eigenvalue of its linearization's ``A`` there, in 1/s (within
+    1 %)."""
+    ex = "12.1"
+    if rate is None:
+        return _no_answer(ex, "a rate in 1/s")
+    x = _array(rate, (), ex, "a rate in 1/s")
+    if isinstance(x, Verdict):
+        return x
+    import sympy as sp
+
+    arm = robots.planar_2r(L1=1, L2=1, m1=1, m2=1, point_mass=True, gravity=(0, sp.Rational(-981, 100), 0))
+    A, _ = S.derive(arm).linearize([sp.pi / 2, 0])
+    right = float(np.max(np.linalg.eigvals(np.array(A, dtype=float)).real))
+    x = float(x)
+    if abs(x / right - 1) <= 0.01:
+        return Verdict(ex, True, f"{right:.3f} 1/s: a small tilt grows e-fold every {1 / right:.2f} s.")
+    if abs(x / right**2 - 1) <= 0.01:
+        return Verdict(ex, False, "that is the square of it: A's lower-left block has the squares of the rates.")
+    if x < 0:
+        return Verdict(ex, False, "that is the stable one: the rate at which a tilt grows is the positive eigenvalue.")
+    return Verdict(ex, False, "linearize about upright (q = (pi/2, 0)) and take the largest real eigenvalue of A.")
