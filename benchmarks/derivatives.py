@@ -90,6 +90,23 @@ def solve_crocoddyl(problem, us0, iterations: int = 200):
     return seconds, solver.cost, np.array(solver.xs), np.array(solver.us), solver.iter
 
 
+def trained_ppo(env_id: str, episodes: int) -> list[dict]:
+    """The PPO runs of the training table (``runs/<env>-ppo-s<S>``, :mod:`benchmarks.training_results`' names; any
+    that exist), each evaluated deterministically on the same ``episodes`` seeded targets; ``[]`` without them."""
+    from mr_gym.envs.training.evaluation import deterministic_policy
+    from mr_gym.envs.training.rundir import load_run
+
+    from .results import ROOT
+
+    stem = env_id.removeprefix("mr/").removesuffix("-v0").lower()
+    out = []
+    for run in sorted((ROOT / "runs").glob(f"{stem}-ppo-s*")):
+        if (run / "results.json").exists():
+            _, model = load_run(run)
+            out.append(baselines.evaluate(env_id, deterministic_policy(model), episodes=episodes, batched=True))
+    return out
+
+
 def run(batch: int = 1024, episodes: int = 100) -> tuple[str, dict]:
     """The derivatives table and the measured numbers."""
     rows, res = [], {}
@@ -140,11 +157,16 @@ def run(batch: int = 1024, episodes: int = 100) -> tuple[str, dict]:
     for env_id in ("mr/ReachUR5-v0", "mr/ReachPanda-v0"):
         planned = baselines.evaluate(env_id, baselines.PlannedReacher, episodes=episodes)
         rate = baselines.evaluate(env_id, baselines.ResolvedRateReacher, episodes=episodes)
-        res[env_id] = {"planned": planned, "resolved_rate": rate}
+        ppo = trained_ppo(env_id, episodes)
+        res[env_id] = {"planned": planned, "resolved_rate": rate, "ppo": ppo}
+        beside = f"model-based reacher {100 * rate['success_rate']:.0f} % ({rate['final_error']:.1e} m)"
+        if ppo:
+            beside += (f"; PPO ({len(ppo)} seed{'s' * (len(ppo) > 1)}) "
+                       f"{100 * np.mean([r['success_rate'] for r in ppo]):.0f} % "
+                       f"({np.mean([r['final_error'] for r in ppo]):.1e} m)")  # fmt: skip
         rows.append([f"`{env_id}`, {episodes} seeded targets: iLQR planned through the env's physics and tracked in it "
                      "(`baselines.PlannedReacher`)", f"{100 * planned['success_rate']:.0f} % (final error "
-                     f"{planned['final_error']:.1e} m)", f"model-based reacher {100 * rate['success_rate']:.0f} % "
-                     f"({rate['final_error']:.1e} m)", "-", "-"])  # fmt: skip
+                     f"{planned['final_error']:.1e} m)", beside, "-", "-"])  # fmt: skip
     cold = {kind: fresh.cold("derivatives_build", "panda", kind) for kind in ("baked", "derivatives")}
     cold["ratio"] = cold["derivatives"]["first_call"] / cold["baked"]["first_call"]
     res["cold_build"] = cold
@@ -156,8 +178,10 @@ def run(batch: int = 1024, episodes: int = 100) -> tuple[str, dict]:
         "box-FDDP on the same problem (reach the tool pose of `home + offset` from rest in 100 steps of 10 ms, "
         "semi-implicit Euler, within the torque limits; the cost terms of `PoseCost`, Crocoddyl's residual models "
         "with the same weights), in the same run (best of 5 for the kernels, of 3 for the solvers, both from the "
-        "gravity torques' rollout). Cold build: a fresh process with an empty cache, from `import` to the first "
-        "call (the faster of two).\n\n" + table(["what", "mr-gym", "reference", "ratio", "target"], rows)
+        "gravity torques' rollout). The reach rows run the same seeded episodes with each controller (PPO: the "
+        "training table's runs `runs/<env>-ppo-s<S>` found on this machine). Cold build: a fresh process with an "
+        "empty cache, from `import` to the first call (the faster of two).\n\n"
+        + table(["what", "mr-gym", "reference", "ratio", "target"], rows)
     )
     return text, res
 
