@@ -48,6 +48,13 @@ def _to_action(physics, tau):
     return np.clip(tau / physics.tau_limits, -1.0, 1.0).astype(np.float32)
 
 
+def _computed_torque(physics, q, qd, qdd, params=None, damping=None):
+    """The action of computed torque ``tau = M(q) qdd + c(q, qd) + g(q) + B qd`` (ch 11, eq 11.35; the compiled
+    inverse dynamics, the joints' damping ``B``: the physics' own unless given, and ``params`` unless None)."""
+    b = physics.sim.damping if damping is None else damping
+    return _to_action(physics, physics.model.inverse_dynamics(q, qd, qdd, params=params) + b * qd)
+
+
 def _new_target(last, target, time) -> bool:
     """Whether a reacher that last planned for ``last`` (``(target, time)``, or ``None``) meets a new episode (its
     clock went back) or a new target."""
@@ -146,9 +153,7 @@ class ResolvedRateReacher:
             qd_des = qd_des / scale
         if t.control == "velocity":
             return np.clip(qd_des / t.qd_limits, -1, 1).astype(np.float32)
-        qdd = self.kv * (qd_des - qd)
-        tau = t.model.inverse_dynamics(q, qd, qdd) + t.sim.damping * qd  # M qdd + c + g, and the damping
-        return _to_action(t, tau)
+        return _computed_torque(t, q, qd, self.kv * (qd_des - qd))
 
 
 class ComputedTorqueTracker:
@@ -186,9 +191,7 @@ class ComputedTorqueTracker:
         self.integral += e * t.dt
         qdd = qdd_ref + self.kp * e + self.ki * self.integral + self.kd * ed
         params, damping = self._model("params", self.params), self._model("damping", self.damping)
-        b = t.sim.damping if damping is None else damping
-        tau = t.model.inverse_dynamics(q, qd, qdd, params=params) + b * qd  # M qdd + c + g, and the damping
-        return _to_action(t, tau)
+        return _computed_torque(t, q, qd, qdd, params, damping)
 
 
 class PlannedReacher:
@@ -228,12 +231,9 @@ class PlannedReacher:
         self._planned_for = (target.copy(), t.t[0])
         p, k = self.plan, self._k
         self._k += 1
-        if k < self.horizon:
-            tau = p.tau[k] + p.K[k] @ np.concatenate([wrap_angles(q - p.q[k]), qd - p.qd[k]])
-        else:  # hold the plan's end by computed torque
-            qdd = self.kp * wrap_angles(p.q[-1] - q) - self.kv * qd
-            tau = t.model.inverse_dynamics(q, qd, qdd) + t.sim.damping * qd
-        return _to_action(t, tau)
+        if k >= self.horizon:  # hold the plan's end by computed torque
+            return _computed_torque(t, q, qd, self.kp * wrap_angles(p.q[-1] - q) - self.kv * qd)
+        return _to_action(t, p.tau[k] + p.K[k] @ np.concatenate([wrap_angles(q - p.q[k]), qd - p.qd[k]]))
 
 
 class RandomPolicy:

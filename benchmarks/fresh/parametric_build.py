@@ -18,18 +18,17 @@ from mr_gym.symbolic import compile_model, robots  # noqa: E402 - the import is 
 r = robots.ROBOTS[sys.argv[1]]()
 m = compile_model(r, progress=False)
 kind = sys.argv[2]
+params = None if kind == "baked" else m.parameters
 if kind == "sparse":
-    params = m.parameters
     free = params != 0  # the nominal pattern (a mass scale keeps a zero), with the last link's ten for a payload
     free[-10:] = True
     kernels = m.parametric_kernels_for(free)
 elif kind == "parametric":
-    params = m.parameters
-    kernels = m.parametric_kernels  # the parametric module, derived (cold) or imported (warm)
+    m.parametric_kernels  # noqa: B018 - the parametric module, derived (cold) or imported (warm)
 t1 = time.perf_counter()
 q = np.zeros(r.n)
 if kind == "sparse":
     kernels.forward_dynamics_p_1(q, q, q, params, np.empty(r.n))
 else:
-    m.forward_dynamics(q, q, q, params=m.parameters if kind == "parametric" else None)
+    m.forward_dynamics(q, q, q, params=params)
 sys.stdout.write(json.dumps({"seconds": t1 - t0, "first_call": time.perf_counter() - t0}) + "\n")

@@ -47,6 +47,7 @@ from .generate import CHAIN_PARTS, free_parameters, kinematic_chain
 
 __all__ = [
     "DISK_FULL",
+    "NO_SPACE",
     "cache_dir",
     "cache_problem",
     "checked_source",
@@ -60,12 +61,14 @@ __all__ = [
     "make_dirs",
     "module_name",
     "module_path",
+    "os_reason",
     "private_cache_dir",
     "read_trusted",
     "record_numba_cache",
     "untrusted_dir",
     "writable_dir",
     "write_atomic",
+    "write_error",
 ]
 
 _SYMBOLIC = Path(__file__).resolve().parents[1]
@@ -369,9 +372,9 @@ def damaged_numba_files(path: Path) -> list[Path]:
     return bad
 
 
-def writable_dir(directory: Path) -> str | None:
+def write_error(directory: Path) -> OSError | None:
     """``None`` if ``directory`` exists (or can be made) and this process can write a file there (64 KiB, so a
-    full disk says so here), else the reason."""
+    full disk says so here), else the error."""
     try:
         make_dirs(directory)
         with tempfile.TemporaryFile(dir=directory) as fh:
@@ -379,8 +382,19 @@ def writable_dir(directory: Path) -> str | None:
             fh.flush()
             os.fsync(fh.fileno())
     except OSError as e:
-        return f"{type(e).__name__}: {e.strerror or e}"
+        return e
     return None
+
+
+def os_reason(error: OSError) -> str:
+    """An ``OSError`` as a reason in a message: ``"OSError: No space left on device"``."""
+    return f"{type(error).__name__}: {error.strerror or error}"
+
+
+def writable_dir(directory: Path) -> str | None:
+    """``None`` if this process can write a file in ``directory`` (:func:`write_error`), else the reason."""
+    error = write_error(directory)
+    return None if error is None else os_reason(error)
 
 
 def cache_problem(directory: Path) -> str | None:
@@ -414,8 +428,10 @@ def module_name(path: Path) -> str:
     return f"mr_gym_generated_{path.stem}"
 
 
+#: the errors of a disk without room (full, over quota): nothing more can be written beside a module there either
+NO_SPACE = (errno.ENOSPC, errno.EDQUOT)
 #: the errors of a disk that cannot take more (full, over quota, read-only)
-DISK_FULL = (errno.ENOSPC, errno.EDQUOT, errno.EROFS)
+DISK_FULL = (*NO_SPACE, errno.EROFS)
 
 
 def in_memory(text: str) -> str:

@@ -22,7 +22,6 @@ robot and re-opens the cached module on unpickling, so it survives
 
 from __future__ import annotations
 
-import errno
 import hashlib
 import os
 import re
@@ -39,6 +38,7 @@ from ..parameters import PARAMETER_NAMES, inertial_parameters
 from ..robots import Robot
 from .cache import (
     DISK_FULL,
+    NO_SPACE,
     cache_problem,
     checked_source,
     clear_numba_cache,
@@ -49,17 +49,20 @@ from .cache import (
     make_dirs,
     module_name,
     module_path,
+    os_reason,
     private_cache_dir,
     record_numba_cache,
     writable_dir,
     write_atomic,
+    write_error,
 )
 from .generate import companion_kernels, companion_source, free_parameters, generate_source
 
 __all__ = ["CompiledModel", "KernelSet", "compile_model"]
 
 _LOADED: dict = {}
-_METHODS = {"euler": 0, "semi-implicit-euler": 0, "rk4": 1}
+#: the integrators by name, as the kernels number them (``method``)
+METHODS = {"euler": 0, "semi-implicit-euler": 0, "rk4": 1}
 
 
 def _say(progress, msg):
@@ -125,8 +128,9 @@ def _load_or_build(path: Path, generate, progress, what: str):
     if _MEMORY_ONLY in _WARNED:  # the disk was full before: in memory, no second warning
         return import_generated(path, in_memory(generate())), path
     if problem is None:
-        problem = writable_dir(path.parent)
-        if problem is not None and problem.endswith(FULL_DISK):  # numba cannot save the kernels beside it either
+        error = write_error(path.parent)
+        problem = None if error is None else os_reason(error)
+        if error is not None and error.errno in NO_SPACE:  # numba cannot save the kernels beside it either
             _warn_memory_only(f"{path.parent}: {problem}")
             return import_generated(path, in_memory(generate())), path
     if problem is not None:  # another user's or a shared folder, a file, read-only without this robot
@@ -157,8 +161,6 @@ def _load_or_build(path: Path, generate, progress, what: str):
 
 
 _MEMORY_ONLY = "memory only"
-#: the ends of :func:`~mr_gym.symbolic.compiler.cache.writable_dir`'s reasons for a disk that cannot take more
-FULL_DISK = (os.strerror(errno.ENOSPC), os.strerror(errno.EDQUOT))
 
 
 def _warn_memory_only(why: str):
@@ -189,14 +191,14 @@ def compile_model(robot, *, cache: str | os.PathLike | None = None, progress: bo
 
 
 def _module(robot, part, cache, progress, free=None):
-    path = module_path(robot, Path(cache) if cache is not None else None, part, free)
+    directory = Path(cache) if cache is not None else None
+    path = module_path(robot, directory, part, free)
     if path not in _LOADED:
-        core = module_name(module_path(robot, Path(cache) if cache is not None else None, "core"))
 
         def generate():
             say = (lambda k: _say(progress, f"  generated {k}")) if progress else None
-            return generate_source(robot, progress=say, part=part, free=free,
-                                   core_module=core if part == "derivatives" else None)  # fmt: skip
+            core = module_name(module_path(robot, directory, "core")) if part == "derivatives" else None
+            return generate_source(robot, progress=say, part=part, free=free, core_module=core)
 
         what = part if free is None else f"{part}, {int(np.sum(free))} of {free.size} parameters free"
         _LOADED[path] = _load_or_build(path, generate, progress, f"deriving {robot.name} ({what}) symbolically")
@@ -300,6 +302,9 @@ class CompiledModel:
     vector per state; ``None``, the robot's own inertias, compiled in as constants.
     """
 
+    #: the integrators by name, as the kernels number them (a caller of the raw kernels' ``method``)
+    METHODS = METHODS
+
     def __init__(self, robot: Robot, core, cache=None, progress=False):
         module, path = core
         self.robot = robot
@@ -347,7 +352,7 @@ class CompiledModel:
         to run (:func:`~mr_gym.symbolic.compiler.generate.free_parameters`). Its results are those of
         :attr:`parametric_kernels` for every ``params`` that is 0 outside ``free``, and wrong for any other: the
         caller guarantees it, as a randomized environment does from what it draws
-        (:meth:`mr_gym.envs.randomization.Randomization.free_parameters`). All ``True``: :attr:`parametric_kernels`."""
+        (:attr:`mr_gym.envs.randomization.ArmDraws.free`). All ``True``: :attr:`parametric_kernels`."""
         free = free_parameters(self.n, free)
         return self.parametric_kernels if free.all() else self._part("parametric", free)
 
@@ -640,11 +645,11 @@ class CompiledModel:
         tau = self._step_torques(q, qd, tau)
         one = q.ndim == 1
         if params is None:
-            self.kernels["step_1" if one else "step_b"](q, qd, tau, b, float(dt), int(substeps), _METHODS[method])
+            self.kernels["step_1" if one else "step_b"](q, qd, tau, b, float(dt), int(substeps), METHODS[method])
         else:
             p = self._params(params, None if one else q.shape[0])
             kern = self.parametric_kernels["step_p_1" if one else "step_p_b"]
-            self._ran(kern(q, qd, tau, b, p, float(dt), int(substeps), _METHODS[method]), p)  # q, qd untouched if not
+            self._ran(kern(q, qd, tau, b, p, float(dt), int(substeps), METHODS[method]), p)  # q, qd untouched if not
         return q, qd
 
     def step_derivatives(self, q, qd, tau, dt: float, substeps: int = 1, method: str = "rk4", damping=None):
@@ -670,14 +675,14 @@ class CompiledModel:
         n = self.n
         P = np.empty((2 * n, 3 * n) if one else (q.shape[0], 2 * n, 3 * n))
         kern = self.derivative_kernels["step_derivatives_1" if one else "step_derivatives_b"]
-        kern(q, qd, tau, b, float(dt), int(substeps), _METHODS[method], P)
+        kern(q, qd, tau, b, float(dt), int(substeps), METHODS[method], P)
         return q, qd, P
 
     def step_arguments(self, dt, substeps=1, method="rk4", damping=None) -> np.ndarray:
         """:meth:`step`'s arguments checked (a ``ValueError`` naming the bad one) and its damping as the kernels take
         it: a float64 array ``(n,)`` (a controller that calls the raw kernels, :attr:`derivative_kernels`)."""
-        if method not in _METHODS:
-            raise ValueError(f"method must be one of {sorted(_METHODS)}; got {method!r}")
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {sorted(METHODS)}; got {method!r}")
         if not (dt > 0 and np.isfinite(dt)):
             raise ValueError(f"dt must be a positive number; got {dt!r}")
         if int(substeps) != substeps or substeps < 1:

@@ -72,6 +72,7 @@ def solve_fd(q, qd, tau, b, h, out, Mw, hw, p=None):
     ``h = 0`` is forward dynamics with damping; ``h`` the step of semi-implicit Euler treats the damping
     implicitly (``M (qd' - qd) = h (tau - bias - B qd')``), stable for any damping. Cholesky ``M = L L^T`` in
     place, then two triangular solves (:mod:`mr_gym.symbolic.jit.linalg`; NaN if the matrix is not positive definite).
+    Returns whether it was; ``Mw`` then holds the factor ``L`` (a caller's further solves, the derivatives').
     ``p``: the inertial parameters ``bias_1`` reads (``None`` for a baked model).
     """
     bias_1(q, qd, Mw, hw, p)
@@ -80,10 +81,11 @@ def solve_fd(q, qd, tau, b, h, out, Mw, hw, p=None):
     if not cholesky_inplace(Mw, N):
         for i in range(N):
             out[i] = np.nan
-        return
+        return False
     for i in range(N):
         out[i] = tau[i] - hw[i] - b[i] * qd[i]
     cholesky_solve_inplace(Mw, out, N)
+    return True
 
 
 @helper

@@ -24,8 +24,8 @@ import numpy as np
 
 # isort: split
 # -- template --
-from mr_gym.symbolic.compiler.template import N, bias_1, helper, integrate, kernel, prange  # unit model: M = I, h = 0
-from mr_gym.symbolic.jit.linalg import cholesky_inplace, cholesky_solve_inplace
+from mr_gym.symbolic.compiler.template import N, bias_1, helper, integrate, kernel, prange, solve_fd  # M = I, h = 0
+from mr_gym.symbolic.jit.linalg import cholesky_solve_inplace
 
 
 @helper
@@ -57,21 +57,14 @@ def accel_partials(q, qd, tau, b, h, a, aq, aqd, G, L, col):
     its partials ``da/dq = -K^-1 dID/dq``, ``da/dqd = -K^-1 (dID/dqd + B)``, ``da/dtau = K^-1`` (``K = M + h B``;
     ``ID`` the torques at ``qdd = a``: differentiate ``ID(q, qd, a) + B (qd + h a) = tau``) into ``aq``, ``aqd``,
     ``G``. ``L`` (N, N) and ``col`` (N,) are work arrays; NaN everywhere if ``K`` is not positive definite."""
-    bias_1(q, qd, L, col, None)
-    for j in range(N):
-        L[j, j] += h * b[j]
-    if not cholesky_inplace(L, N):
+    if not solve_fd(q, qd, tau, b, h, a, L, col):  # a NaN, and so is every partial
         for i in range(N):
-            a[i] = np.nan
             for j in range(N):
                 aq[i, j] = np.nan
                 aqd[i, j] = np.nan
                 G[i, j] = np.nan
         return
-    for i in range(N):
-        a[i] = tau[i] - col[i] - b[i] * qd[i]
-    cholesky_solve_inplace(L, a, N)
-    id_partials(q, qd, a, aq, aqd)
+    id_partials(q, qd, a, aq, aqd)  # L holds the factor of M + h B
     for k in range(N):
         aqd[k, k] += b[k]
         for i in range(N):

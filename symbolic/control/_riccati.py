@@ -125,10 +125,13 @@ def box_qp(H, g, lo, hi, x, free, Lf, grad, step, xn, col):
 
 @njit(cache=True, nogil=True)
 def backward(A, B, lx, lu, lxx, luu, Vx, Vxx, mu, U, lo, hi, limited, k, K, out):
-    """The Riccati recursion of :func:`~mr_gym.symbolic.control.ilqr._backward` (same arguments; ``lxx`` ``(N, m,
-    m)``, ``luu`` ``(N, nu, nu)``, ``Vx``, ``Vxx`` the final cost's gradient and Hessian, overwritten): the
-    feed-forward ``k`` and the gains ``K`` in place, ``out = (dV1, dV2)``. False where a ``Q_uu + mu 1`` is not
-    positive definite."""
+    """The Riccati recursion of :func:`~mr_gym.symbolic.control.ilqr` from the last step back: ``A`` ``(N, m, m)``
+    and ``B`` ``(N, m, nu)`` the step's linearization along the trajectory, ``lx``, ``lu``, ``lxx`` ``(N, m, m)``,
+    ``luu`` ``(N, nu, nu)`` the running cost's derivatives, ``Vx``, ``Vxx`` the final cost's gradient and Hessian
+    (overwritten), ``mu`` the regularisation, ``U`` the torques, ``lo``, ``hi`` their limits (infinite for none;
+    ``limited``: the QP starts from the last ``k``, else from 0). The feed-forward ``k`` and the gains ``K`` in
+    place, ``out = (dV1, dV2)`` the expected reduction's terms. False where a ``Q_uu + mu 1`` is not positive
+    definite."""
     N, m, nu = B.shape
     Qx = np.empty(m)
     Qu = np.empty(nu)
@@ -168,14 +171,10 @@ def backward(A, B, lx, lu, lxx, luu, Vx, Vxx, mu, U, lo, hi, limited, k, K, out)
                 Quu[i, j] += luu[t, i, j]
                 H[i, j] = Quu[i, j] + (mu if i == j else 0.0)
         kt = k[t]
-        if limited:
-            for i in range(nu):
-                low[i] = lo[i] - U[t, i]
-                high[i] = hi[i] - U[t, i]
-        else:
-            for i in range(nu):
-                low[i] = -np.inf
-                high[i] = np.inf
+        for i in range(nu):  # the step's bounds (infinite without limits) and its start: the last one's with limits
+            low[i] = lo[i] - U[t, i]
+            high[i] = hi[i] - U[t, i]
+            if not limited:
                 kt[i] = 0.0
         nf = box_qp(H, Qu, low, high, kt, free, Lf, grad, step, xn, col)
         if nf < 0:

@@ -156,19 +156,18 @@ def ilqr(model, q0, qd0, cost, horizon: int, dt: float, *, tau_init=None, tau_li
         U = np.array(tau_init, dtype=float)
         if U.shape != (N, n):
             raise ValueError(f"tau_init must have shape ({N}, {n}); got {U.shape}")
-    lo = hi = None
-    if tau_limits is not None:
+    limited = tau_limits is not None
+    hi = np.full(n, np.inf)  # no limits: the bounds at infinity, which the kernels then skip
+    if limited:
         hi = np.broadcast_to(np.asarray(tau_limits, dtype=float), (n,)).copy()
         if not np.all(hi > 0):
             raise ValueError(f"tau_limits must be positive; got {tau_limits!r}")
-        lo = -hi
-        U = np.clip(U, lo, hi)
+        U = np.clip(U, -hi, hi)
+    lo = -hi
     from ._riccati import backward  # numba: compiled on first use, then cached
 
     kernel = model.derivative_kernels.rollout
-    code = {"euler": 0, "rk4": 1}[method]
-    limited = lo is not None
-    lo_, hi_ = (np.full(n, -np.inf), np.full(n, np.inf)) if lo is None else (lo, hi)
+    code = model.METHODS[method]  # the integrator as the kernels number it (checked by step_arguments)
 
     def rollout(U, K=None, X_ref=None, U_ref=None, k=None, alpha=0.0):
         """The states of the torques ``U`` from ``x0`` (with ``K``: ``U_ref + alpha k + K (x - X_ref)``, written
@@ -176,7 +175,7 @@ def ilqr(model, q0, qd0, cost, horizon: int, dt: float, *, tau_init=None, tau_li
         X = np.empty((N + 1, 2 * n))
         if K is None:
             K, X_ref, U_ref, k = Kzero, X, U.copy(), np.zeros((N, n))
-        kernel(x0, U, U_ref, k, K, X_ref, float(alpha), lo_, hi_, limited, b, float(dt), int(substeps), code, X)
+        kernel(x0, U, U_ref, k, K, X_ref, float(alpha), lo, hi, limited, b, float(dt), int(substeps), code, X)
         return X
 
     def total(X, U):
@@ -186,7 +185,6 @@ def ilqr(model, q0, qd0, cost, horizon: int, dt: float, *, tau_init=None, tau_li
             J = float(cost.running(X[:-1], U, dt)[0].sum() + cost.final(X[-1])[0])
         return J if np.isfinite(J) else np.inf
 
-    bounds = (np.zeros(n), np.zeros(n)) if lo is None else (lo, hi)
     x0 = np.concatenate([q0, qd0])
     Kzero = np.zeros((N, n, 2 * n))
     X = rollout(U)
@@ -210,8 +208,8 @@ def ilqr(model, q0, qd0, cost, horizon: int, dt: float, *, tau_init=None, tau_li
         _, Vx, Vxx = cost.final(X[-1])
         dV = np.zeros(2)
         while True:  # the backward pass, mu raised until every Q_uu + mu 1 is positive definite
-            ok = backward(A, B, lx, lu, lxx, luu, Vx.astype(float), Vxx.astype(float), mu, U, bounds[0], bounds[1],
-                          lo is not None, k, K, dV)  # fmt: skip
+            ok = backward(A, B, lx, lu, lxx, luu, Vx.astype(float), Vxx.astype(float), mu, U, lo, hi, limited, k, K,
+                          dV)  # fmt: skip
             if ok:
                 break
             mu = max(10 * mu, 1e-6)
