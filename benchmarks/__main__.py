@@ -2,7 +2,7 @@
 from the same numbers (:mod:`benchmarks.results`).
 
     python -m benchmarks [--ik-targets 1000] [--training RUN ...] [--no-docs]
-    python -m benchmarks --only parametric randomization derivatives
+    python -m benchmarks --only parametric randomization derivatives tasks
 
 ``--only`` runs the named benchmarks alone and rewrites their blocks and their rows of the targets table, the rest
 of ``RESULTS.md`` kept (a machine without the trained runs the robustness and training rows read, say).
@@ -30,6 +30,7 @@ from . import (
     results,
     robustness,
     scaling,
+    tasks,
     training_load,
     training_results,
     urdf_arms,
@@ -55,6 +56,7 @@ ONLY = {
     "randomization": (randomization.run, lambda r: results.parameter_targets({}, r, {}, {})),
     "identification": (identification.run, lambda r: results.parameter_targets({}, {}, r, {})),
     "derivatives": (derivatives.run, results.derivative_targets),
+    "tasks": (tasks.run, results.task_targets),
 }
 
 
@@ -109,6 +111,7 @@ def main(argv=None):
     ident_text, ident = identification.run()
     robust_text, robust = robustness.run(args.episodes)
     deriv_text, deriv = derivatives.run()
+    task_text, task = tasks.run(args.episodes)
     blocks = {
         "headline": results.headline(dyn, env, iks, _training(args.training)),
         "dynamics": dyn_text,
@@ -127,6 +130,7 @@ def main(argv=None):
         "identification": ident_text,
         "robustness": robust_text,
         "derivatives": deriv_text,
+        "tasks": task_text,
         "targets": results.targets(
             dyn,
             env,
@@ -137,7 +141,9 @@ def main(argv=None):
             warm,
             load,
             arms,
-            extra=results.parameter_targets(param, random, ident, robust) + results.derivative_targets(deriv),
+            extra=results.parameter_targets(param, random, ident, robust)
+            + results.derivative_targets(deriv)
+            + results.task_targets(task),
         ),
     }
     blocks = {k: results.block(k, v) for k, v in blocks.items()}
@@ -177,6 +183,8 @@ def main(argv=None):
         blocks["robustness"],
         "## Derivatives and trajectory optimisation (`python -m benchmarks.derivatives`)",
         blocks["derivatives"],
+        "## Tasks: full-pose reaching (`python -m benchmarks.tasks`)",
+        blocks["tasks"],
         "## Targets",
         blocks["targets"],
     ]

@@ -123,6 +123,10 @@ def run(batch: int = 1024, episodes: int = 100) -> tuple[str, dict]:
         fd_b = per_call_us(m.forward_dynamics_derivatives, Q, QD, T) / batch
         step = per_call_us(m.step_derivatives, q, qd, tau, DT, 1, "euler")
         step_rk4 = per_call_us(m.step_derivatives, q, qd, tau, DT, 1, "rk4")
+        params = m.parameters * np.repeat(rng.uniform(0.7, 1.4, n), 10)  # every link's inertia scaled: a new arm
+        m.forward_dynamics_derivatives(q, qd, tau, params=params)
+        fd_p = per_call_us(m.forward_dynamics_derivatives, q, qd, tau, params)
+        fd_p_b = per_call_us(m.forward_dynamics_derivatives, Q, QD, T, params) / batch
         q0, cost = reach_problem(r, m)
         problem = crocoddyl_problem(r, cost, q0)
         us0 = np.tile(m.gravity_forces(q0), (HORIZON, 1))
@@ -135,6 +139,7 @@ def run(batch: int = 1024, episodes: int = 100) -> tuple[str, dict]:
         e_p, e_r = cost.errors(ours.q[-1])
         res[name] = {"fd_us": fd, "aba_derivatives_us": aba, "id_us": idd, "rnea_derivatives_us": rnea,
                      "fd_batch_us": fd_b, "step_euler_us": step, "step_rk4_us": step_rk4,
+                     "fd_parametric_us": fd_p, "fd_parametric_batch_us": fd_p_b,
                      "ilqr_seconds": ours.seconds, "ilqr_cost": ours.cost, "ilqr_iterations": ours.iterations,
                      "crocoddyl_seconds": croc[0], "crocoddyl_cost": croc[1], "crocoddyl_iterations": croc[4],
                      "crocoddyl_cost_of_ours": same, "position_error": float(np.linalg.norm(e_p)),
@@ -146,6 +151,9 @@ def run(batch: int = 1024, episodes: int = 100) -> tuple[str, dict]:
              f"`computeRNEADerivatives` {rnea:.2f} µs", f"{idd / rnea:.2f}", "<= 1.0"],
             [f"{name}: forward-dynamics derivatives, batch of {batch} (per state)", f"{fd_b:.2f} µs",
              f"`computeABADerivatives` {aba:.2f} µs (one call)", f"{fd_b / aba:.2f}", "<= 0.3"],
+            [f"{name}: parametric model's forward-dynamics derivatives (`params=`), one state / batch of {batch} "
+             "(per state)", f"{fd_p:.2f} / {fd_p_b:.2f} µs", f"`computeABADerivatives` {aba:.2f} µs",
+             f"{fd_p / aba:.2f} / {fd_p_b / aba:.2f}", "<= 1.0 / <= 0.3"],
             [f"{name}: `step_derivatives`, one 10 ms step, Euler / RK4", f"{step:.2f} / {step_rk4:.2f} µs", "-", "-",
              "-"],
             [f"{name}: iLQR reach to a pose, 100 steps, from rest: solve time", f"{ours.seconds * 1e3:.0f} ms "

@@ -182,6 +182,10 @@ def derivative_targets(deriv: dict) -> list:
                  d["id_us"] / d["rnea_derivatives_us"], "{:.2f}x"),
                 (f"{arm} forward-dynamics derivatives, batch of 1024, per state vs one `computeABADerivatives`",
                  "<= 0.3x", d["fd_batch_us"] / d["aba_derivatives_us"], "{:.2f}x"),
+                (f"{arm} parametric forward-dynamics derivatives (`params=`) vs `computeABADerivatives`", "<= 1.0x",
+                 d["fd_parametric_us"] / d["aba_derivatives_us"], "{:.2f}x"),
+                (f"{arm} parametric, batch of 1024, per state vs one `computeABADerivatives`", "<= 0.3x",
+                 d["fd_parametric_batch_us"] / d["aba_derivatives_us"], "{:.2f}x"),
                 (f"{arm} iLQR reach, 100 steps: solve time vs Crocoddyl box-FDDP", "<= 2.0x",
                  d["ilqr_seconds"] / d["crocoddyl_seconds"], "{:.2f}x"),
                 (f"{arm} iLQR final cost vs Crocoddyl's", "<= 1 %",
@@ -190,6 +194,23 @@ def derivative_targets(deriv: dict) -> list:
     cold = deriv.get("cold_build")
     if cold:
         rows.append(("panda cold build with the derivatives vs without", "<= 2.0x", cold["ratio"], "{:.2f}x"))
+    return rows
+
+
+def task_targets(tasks: dict) -> list:
+    """The rows of issue 23's numbers: each new env's throughput beside Reacher-v5, PPO's success and the baseline's."""
+    rows = []
+    for env_id, t in tasks.items():
+        if not isinstance(t, dict) or "ratio" not in t:
+            continue
+        name = env_id.removeprefix("mr/").removesuffix("-v0")
+        rows.append((f"{name} vector env, 1024 arms, vs Reacher-v5", ">= 30x", t["ratio"], "{:.0f}x"))
+        rows.append(
+            (f"{name} model-based baseline success", ">= 100 %", 100 * t["baseline"]["success_rate"], "{:.0f} %")
+        )
+        if t["ppo"]:
+            rows.append((f"{name} PPO success (256 arms)", {"PoseReachUR5": ">= 90 %"}.get(name, ">= 85 %"),
+                         100 * float(np.mean([p["success_rate"] for p in t["ppo"]])), "{:.0f} %"))  # fmt: skip
     return rows
 
 

@@ -22,8 +22,12 @@ from .randomization import Randomization
 from .sim import SimSpec
 from .task import ArmTask
 from .tasks import (
+    GoalPoseReachEnv,
+    GoalPoseReachVectorEnv,
     GoalReachEnv,
     GoalReachVectorEnv,
+    PoseReachEnv,
+    PoseReachVectorEnv,
     ReachEnv,
     ReachVectorEnv,
     TorqueTrackEnv,
@@ -40,9 +44,13 @@ __all__ = [
     "ArmPhysics",
     "ArmTask",
     "ArmVectorEnv",
+    "GoalPoseReachEnv",
+    "GoalPoseReachVectorEnv",
     "GoalReachEnv",
     "GoalReachVectorEnv",
     "ObsLayout",
+    "PoseReachEnv",
+    "PoseReachVectorEnv",
     "Randomization",
     "ReachEnv",
     "ReachVectorEnv",

@@ -7,10 +7,14 @@
   Torque control tracks ``qd_des`` by computed torque ``tau = M(q) K_v (qd_des - qd) + h(q, qd) + b qd`` (the
   compiled inverse dynamics). The goal in joint space is what makes it reach from a singular start (a
   stretched arm, whose tip Jacobian has lost rank) or one at a joint stop, where resolved rate stalls.
+- :class:`PoseReacher`: the same for a full pose (position and orientation): the joint goal by Newton-Raphson on
+  the body error twist ``log(T_sb^-1 T_sd)`` (ch 6.2), resolved rate on the full body twist where none is found.
 - :class:`ComputedTorqueTracker`: ``tau = M(q)(qdd_d + K_p e + K_i int e + K_d e_dot) + h(q, qd) + b qd``
   (ch 11, eq 11.35), ``h = c + g`` from the compiled model.
 - :class:`PlannedReacher`: an iLQR plan of the whole reach through the env's own physics (the exact derivatives of
   its step, :mod:`mr_gym.symbolic.control`), tracked with the plan's feedback gains.
+- :class:`SwingUpController`: an underactuated arm's swing-up: energy pumping as the first guess of an iLQR plan to
+  upright through the env's physics, tracked, then the LQR of the step linearized at upright catches and holds it.
 - :class:`RandomPolicy`: uniform actions, the floor any learner must beat.
 
 ``python -m mr_gym.envs.baselines`` evaluates all three on every registered env over
@@ -26,15 +30,19 @@ import gymnasium as gym
 import numpy as np
 
 from mr_gym.registry import ENV_IDS
-from mr_gym.symbolic import vec_to_so3, wrap_angles
+from mr_gym.symbolic import ikin, matrix_log6, se3_to_vec, trans_inv, vec_to_so3, wrap_angles
 
+from .tasks.pose import PoseReachTask
+from .tasks.swingup import SwingUpTask
 from .tasks.track import TrackTask
 
 __all__ = [
     "ComputedTorqueTracker",
     "PlannedReacher",
+    "PoseReacher",
     "RandomPolicy",
     "ResolvedRateReacher",
+    "SwingUpController",
     "baseline_for",
     "evaluate",
     "main",
@@ -136,24 +144,58 @@ class ResolvedRateReacher:
                     break
         return best
 
+    def _target(self):
+        """What the task asks of the first arm: its target point."""
+        return self.task.target[0]
+
+    def _resolved_rate(self, q, target):
+        """Joint speeds of resolved-rate control toward ``target`` (ch 11): the tip's velocity ``K_p (target -
+        tip)`` through the damped pseudo-inverse of its Jacobian."""
+        tip, Jp = self._tip_jacobian(q)
+        return self._step(Jp, self.kp * (target - tip), self.lam)
+
     def __call__(self, obs=None):
-        task, t = self.task, self.task.physics
+        t = self.task.physics
         q, qd = t.q[0], t.qd[0]
-        target = task.target[0]
+        target = self._target()
         if _new_target(self._planned_for, target, t.t[0]):  # a new episode (or target): solve for its joint goal
             self.goal = self.plan(q, target)
         self._planned_for = (target.copy(), t.t[0])
         if self.goal is not None:
             qd_des = self.kp * self._travel(q, self.goal)[0]
         else:
-            tip, Jp = self._tip_jacobian(q)
-            qd_des = self._step(Jp, self.kp * (target - tip), self.lam)
+            qd_des = self._resolved_rate(q, target)
         scale = np.max(np.abs(qd_des) / (0.8 * t.qd_limits))
         if scale > 1:
             qd_des = qd_des / scale
         if t.control == "velocity":
             return np.clip(qd_des / t.qd_limits, -1, 1).astype(np.float32)
         return _computed_torque(t, q, qd, self.kv * (qd_des - qd))
+
+
+class PoseReacher(ResolvedRateReacher):
+    """Full-pose reaching for :class:`mr_gym.envs.PoseReachEnv` (either control mode): the joint goal is solved by
+    Newton-Raphson on the body error twist ``V_b = log(T_sb^-1 T_sd)`` (ch 6.2, :func:`mr_gym.symbolic.ikin`,
+    within the joint limits, restarted as :meth:`ResolvedRateReacher.plan` does), tracked in joint space by
+    computed torque; where none is found, resolved rate on the full body twist, ``qd = J_b^+ K_p V_b`` (ch 6.2 and
+    11, the damped pseudo-inverse of the body Jacobian)."""
+
+    def _target(self):
+        return self.task.target_poses()[0]
+
+    def _body_error(self, q, target):
+        T = self.task.physics.model.fk(q)
+        return se3_to_vec(matrix_log6(trans_inv(T) @ target))
+
+    def _solve(self, q, target, tol, iterations):
+        r = self.task.physics.robot
+        res = ikin(r.Slist, r.M, target, q, eomg=tol, ev=tol, max_iterations=iterations, restarts=0,
+                   joint_limits=r.q_limits, seed=0)  # fmt: skip
+        return res.theta if res.success else None
+
+    def _resolved_rate(self, q, target):
+        Jb = self.task.physics.model.jacobian_body(q)
+        return self._step(Jb, self.kp * self._body_error(q, target), self.lam)
 
 
 class ComputedTorqueTracker:
@@ -236,6 +278,86 @@ class PlannedReacher:
         return _to_action(t, p.tau[k] + p.K[k] @ np.concatenate([wrap_angles(q - p.q[k]), qd - p.qd[k]]))
 
 
+class SwingUpController:
+    """Swing-up and balance of an underactuated arm (:class:`mr_gym.envs.SwingUpEnv`: the Acrobot, the Pendubot), the
+    model's energy and exact derivatives at work:
+
+    1. **Energy pumping** (Spong 1995; Astrom and Furuta 2000): the total energy ``E = 1/2 qd^T M qd + U`` changes at
+       the actuated joints' power ``tau_a . qd_a`` (less the damping's), so ``tau_a = sat(k_E (E_up - E) qd_a)``
+       drives it toward the upright's ``E_up``. Rolled out through the model's own step from the episode's start,
+       it is the initial guess of
+    2. **an iLQR plan** (:func:`mr_gym.symbolic.control.ilqr`) to the upright state (:class:`~mr_gym.symbolic.control.
+       StateCost`, the angles the short way round) over ``horizon`` steps of the env's physics, the passive joint's
+       torque limit 0, tracked with its feedback gains;
+    3. **an LQR catch**: the discrete LQR of the step linearized at upright (``model.step_derivatives``, the actuated
+       columns of ``B``; :func:`~mr_gym.symbolic.control.lqr`) takes over inside its region (every joint within
+       ``catch`` rad of upright, every speed within ``4 catch`` rad/s) and after the plan, and holds the arm.
+    """
+
+    def __init__(self, env, horizon: int = 250, k_energy: float = 0.05, catch: float = 0.3, r: float = 1.0,
+                 w_speed: float = 1.0):  # fmt: skip
+        from mr_gym.symbolic.control import StateCost, lqr
+
+        self.task = task = env.unwrapped.task
+        t = task.physics
+        if t.actuated.all():
+            raise ValueError("SwingUpController is for an underactuated arm (actuated= with a passive joint)")
+        self.horizon, self.k_energy, self.catch = int(horizon), float(k_energy), float(catch)
+        n, z = t.n, np.zeros(t.n)
+        self.limits = np.where(t.actuated, t.tau_limits, 0.0)
+        self.goal = np.concatenate([task.upright, z])
+        self.cost = StateCost(
+            self.goal,
+            [1.0] * n + [w_speed] * n,
+            0.01,
+            [1000.0] * n + [100.0] * n,
+            wrap=t.wrap,
+            speed_limits=0.9 * t.qd_limits,
+        )  # the plan within the env's speed limiter
+        A, B = t.model.step_derivatives(task.upright, z, z, t.dt, t.substeps, t.sim.integrator, damping=t.sim.damping)
+        self.K, self.P = lqr(A, B[:, t.actuated], np.diag([10.0] * n + [1.0] * n), r * np.eye(t.m))
+        self.E_up = float(t.model.potential_energy(task.upright))
+        self.plan = None
+        self._k = 0
+        self._t = np.inf
+
+    def energy_pumping(self, q, qd) -> np.ndarray:
+        """The torques ``(horizon, n)`` of energy pumping from ``(q, qd)``, rolled out through the env's step."""
+        t = self.task.physics
+        m, U = t.model, np.zeros((self.horizon, t.n))
+        q, qd = np.array(q, dtype=float), np.array(qd, dtype=float)
+        for k in range(self.horizon):
+            E = float(m.kinetic_energy(q, qd) + m.potential_energy(q))
+            U[k] = np.clip(self.k_energy * (self.E_up - E) * qd, -self.limits, self.limits)
+            m.step(q, qd, U[k], t.dt, t.substeps, t.sim.integrator, inplace=True, damping=t.sim.damping)
+        return U
+
+    def _new_plan(self, q, qd):
+        from mr_gym.symbolic.control import ilqr
+
+        t = self.task.physics
+        return ilqr(t.model, q, qd, self.cost, self.horizon, t.dt, tau_init=self.energy_pumping(q, qd),
+                    tau_limits=self.limits, substeps=t.substeps, method=t.sim.integrator, damping=t.sim.damping,
+                    iterations=300)  # fmt: skip
+
+    def __call__(self, obs=None):
+        t = self.task.physics
+        if t.t[0] <= self._t:  # a new episode: plan it
+            self.plan, self._k = self._new_plan(t.q[0].copy(), t.qd[0].copy()), 0
+        self._t = t.t[0]
+        x = np.concatenate([t.q[0], t.qd[0]])
+        e = self.cost.error(x)
+        k = self._k
+        self._k += 1
+        if k >= self.horizon or (np.abs(e[: t.n]).max() < self.catch and np.abs(e[t.n :]).max() < 4 * self.catch):
+            u = -self.K @ e
+        else:
+            p = self.plan
+            tau = p.tau[k] + p.K[k] @ self.cost.error(x) - p.K[k] @ self.cost.error(np.concatenate([p.q[k], p.qd[k]]))
+            u = tau[t.actuated]
+        return np.clip(u / t.tau_limits[t.actuated], -1.0, 1.0).astype(np.float32)
+
+
 class RandomPolicy:
     """Uniformly random actions (seeded)."""
 
@@ -249,7 +371,12 @@ class RandomPolicy:
 
 def baseline_for(env):
     """The model-based controller for this env's task."""
-    return ComputedTorqueTracker(env) if isinstance(env.unwrapped.task, TrackTask) else ResolvedRateReacher(env)
+    task = env.unwrapped.task
+    if isinstance(task, TrackTask):
+        return ComputedTorqueTracker(env)
+    if isinstance(task, SwingUpTask):
+        return SwingUpController(env)
+    return PoseReacher(env) if isinstance(task, PoseReachTask) else ResolvedRateReacher(env)
 
 
 def evaluate(
@@ -279,7 +406,11 @@ def evaluate(
 
 
 def _final_error(info):
-    return info["distance"] if "distance" in info else info["tracking_error"]
+    """The task's error at the last step: the tip's distance, the largest tracking or upright error."""
+    for key in ("distance", "tracking_error", "upright_error"):
+        if key in info:
+            return info[key]
+    raise KeyError(f"no error in the info {sorted(info)}")
 
 
 def _episodes_one_by_one(env_id, policy_factory, episodes, seed, env_kwargs):

@@ -18,6 +18,7 @@ import numpy as np
 from numba import njit
 
 from mr_gym.symbolic.jit.angles import wrap_angle
+from mr_gym.symbolic.jit.lie import log6_into
 
 # isort: split
 # -- model kernels: fk_1, gravity_forces_1, step_work --
@@ -197,6 +198,15 @@ def physics_parallel(q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim, dt, subste
 
 
 @njit(cache=True, nogil=True)
+def joint_fields(q, qd, b, qd_lim, off, obs):
+    """Arm ``b``'s joint observation fields ``cos q, sin q, qd / qd_lim`` at the offsets ``off[0:3]``."""
+    for j in range(q.shape[1]):
+        obs[b, off[0] + j] = math.cos(q[b, j])
+        obs[b, off[1] + j] = math.sin(q[b, j])
+        obs[b, off[2] + j] = qd[b, j] / qd_lim[j]
+
+
+@njit(cache=True, nogil=True)
 def reach_arms(lo, hi, q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, dims, off, obs, out):
     """Arms ``lo`` to ``hi - 1``: the reaching observation fields ``cos q, sin q, qd / qd_lim, tip, target,
     target - tip`` at the offsets ``off``, and ``out[b] = (reward, distance, reward_dist, reward_ctrl, success)``
@@ -205,10 +215,7 @@ def reach_arms(lo, hi, q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, d
     T = np.empty((4, 4))
     for b in range(lo, hi):
         fk_1(q[b], T)
-        for j in range(n):
-            obs[b, off[0] + j] = math.cos(q[b, j])
-            obs[b, off[1] + j] = math.sin(q[b, j])
-            obs[b, off[2] + j] = qd[b, j] / qd_lim[j]
+        joint_fields(q, qd, b, qd_lim, off, obs)
         d2 = 0.0
         for i in range(dims.shape[0]):
             p = T[dims[i], 3]
@@ -241,3 +248,133 @@ def reach_parallel(q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, dims,
     for c in numba.prange((B + CHUNK - 1) // CHUNK):
         reach_arms(c * CHUNK, min(B, (c + 1) * CHUNK), q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, dims,
                    off, obs, out)  # fmt: skip
+
+
+_POSE = (
+    "float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[:, :, ::1], float64[::1], "
+    "float64[::1], float64[::1], int64[::1], float32[:, ::1], float64[:, ::1]"
+)
+
+
+@njit(cache=True, nogil=True)
+def pose_reach_arms(lo, hi, q, qd, a, target, target_R, qd_lim, weights, thresholds, off, obs, out):
+    """Arms ``lo`` to ``hi - 1`` of the full-pose reaching task: the observation fields ``cos q, sin q, qd / qd_lim,
+    tip, tip_rot, target, target_rot, error`` at the offsets ``off`` (a rotation as its first two columns, the 6D
+    representation; ``error`` the body error twist ``V_b = log(T_sb^-1 T_sd)``, ch 3 eq 3.87 and ch 6.2, as
+    ``(omega theta, v theta)``) and ``out[b] = (reward, distance, rotation_error, reward_dist, reward_rot,
+    reward_fine, reward_ctrl, success)``: ``distance = |p_d - p|``, ``rotation_error = |omega theta|`` (the angle of
+    ``R^T R_d``, in [0, pi]), ``reward = -w_pos distance - w_rot rotation_error + w_fine (2 - tanh(distance /
+    s_pos) - tanh(rotation_error / s_rot)) / 2 - ctrl_cost |a|^2`` (``weights = (w_pos, w_rot, w_fine, s_pos, s_rot,
+    ctrl_cost)``; the ``tanh`` term rewards the last centimetres, where the linear terms barely change), success
+    within both ``thresholds = (metres, radians)``."""
+    n = q.shape[1]
+    T = np.empty((4, 4))
+    E = np.zeros((4, 4))
+    E[3, 3] = 1.0
+    V = np.empty(6)
+    for b in range(lo, hi):
+        fk_1(q[b], T)
+        joint_fields(q, qd, b, qd_lim, off, obs)
+        d2 = 0.0
+        for i in range(3):
+            e = target[b, i] - T[i, 3]
+            d2 += e * e
+            obs[b, off[3] + i] = T[i, 3]
+            obs[b, off[5] + i] = target[b, i]
+            for c in range(2):
+                obs[b, off[4] + 3 * c + i] = T[i, c]
+                obs[b, off[6] + 3 * c + i] = target_R[b, i, c]
+        for i in range(3):  # T_sb^-1 T_sd = (R^T R_d, R^T (p_d - p))
+            x = 0.0
+            for k in range(3):
+                x += T[k, i] * (target[b, k] - T[k, 3])
+                s = 0.0
+                for m in range(3):
+                    s += T[m, i] * target_R[b, m, k]
+                E[i, k] = s
+            E[i, 3] = x
+        log6_into(E, V)
+        for i in range(6):
+            obs[b, off[7] + i] = V[i]
+        a2 = 0.0
+        for j in range(n):
+            a2 += a[b, j] * a[b, j]
+        dist = math.sqrt(d2)
+        angle = math.sqrt(V[0] * V[0] + V[1] * V[1] + V[2] * V[2])
+        fine = 0.5 * weights[2] * (2.0 - math.tanh(dist / weights[3]) - math.tanh(angle / weights[4]))
+        out[b, 1] = dist
+        out[b, 2] = angle
+        out[b, 3] = -weights[0] * dist
+        out[b, 4] = -weights[1] * angle
+        out[b, 5] = fine
+        out[b, 6] = -weights[5] * a2
+        out[b, 0] = out[b, 3] + out[b, 4] + out[b, 5] + out[b, 6]
+        out[b, 7] = 1.0 if dist < thresholds[0] and angle < thresholds[1] else 0.0
+
+
+@kernel(f"void({_POSE})")
+def pose_reach_serial(q, qd, a, target, target_R, qd_lim, weights, thresholds, off, obs, out):
+    """The full-pose reaching task's observations and rewards of every arm (:func:`pose_reach_arms`)."""
+    pose_reach_arms(0, q.shape[0], q, qd, a, target, target_R, qd_lim, weights, thresholds, off, obs, out)
+
+
+@kernel(f"void({_POSE})", parallel=True)
+def pose_reach_parallel(q, qd, a, target, target_R, qd_lim, weights, thresholds, off, obs, out):
+    """:func:`pose_reach_serial` in chunks of :data:`CHUNK` arms across the threads."""
+    B = q.shape[0]
+    for c in numba.prange((B + CHUNK - 1) // CHUNK):
+        pose_reach_arms(c * CHUNK, min(B, (c + 1) * CHUNK), q, qd, a, target, target_R, qd_lim, weights, thresholds,
+                        off, obs, out)  # fmt: skip
+
+
+_SWING = (
+    "float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[::1], float64[::1], float64, float64[::1], "
+    "float64[::1], int64[::1], float32[:, ::1], float64[:, ::1]"
+)
+
+
+@njit(cache=True, nogil=True)
+def swing_up_arms(lo, hi, q, qd, a, up, held, step_dt, qd_lim, weights, off, obs, out):
+    """Arms ``lo`` to ``hi - 1`` of the swing-up task: the observation fields ``cos q, sin q, qd / qd_lim, tip``
+    (the tip's plane coordinates over the arm's length) at the offsets ``off``; each arm's time upright ``held``
+    advanced by ``step_dt`` while every joint is within ``tol`` of ``up`` (wrapped), else 0; and ``out[b] =
+    (reward, upright_error, held, reward_height, reward_upright, reward_ctrl, success)``: ``reward = h + bonus
+    [upright] - ctrl_cost |a|^2`` with ``h = tip_y / length`` in [-1, 1] and ``weights = (bonus, ctrl_cost, tol,
+    hold_seconds, length)``, success once upright for ``hold_seconds``."""
+    n = q.shape[1]
+    T = np.empty((4, 4))
+    for b in range(lo, hi):
+        fk_1(q[b], T)
+        joint_fields(q, qd, b, qd_lim, off, obs)
+        err = 0.0
+        a2 = 0.0
+        for j in range(n):
+            err = max(err, abs(wrap_angle(q[b, j] - up[j])))
+            a2 += a[b, j] * a[b, j]
+        upright = err < weights[2]
+        held[b] = held[b] + step_dt if upright else 0.0
+        obs[b, off[3]] = T[0, 3] / weights[4]
+        obs[b, off[3] + 1] = T[1, 3] / weights[4]
+        height = T[1, 3] / weights[4]
+        out[b, 1] = err
+        out[b, 2] = held[b]
+        out[b, 3] = height
+        out[b, 4] = weights[0] if upright else 0.0
+        out[b, 5] = -weights[1] * a2
+        out[b, 0] = out[b, 3] + out[b, 4] + out[b, 5]
+        out[b, 6] = 1.0 if held[b] >= weights[3] - 1e-9 else 0.0
+
+
+@kernel(f"void({_SWING})")
+def swing_up_serial(q, qd, a, up, held, step_dt, qd_lim, weights, off, obs, out):
+    """The swing-up task's observations and rewards of every arm (:func:`swing_up_arms`)."""
+    swing_up_arms(0, q.shape[0], q, qd, a, up, held, step_dt, qd_lim, weights, off, obs, out)
+
+
+@kernel(f"void({_SWING})", parallel=True)
+def swing_up_parallel(q, qd, a, up, held, step_dt, qd_lim, weights, off, obs, out):
+    """:func:`swing_up_serial` in chunks of :data:`CHUNK` arms across the threads."""
+    B = q.shape[0]
+    for c in numba.prange((B + CHUNK - 1) // CHUNK):
+        swing_up_arms(c * CHUNK, min(B, (c + 1) * CHUNK), q, qd, a, up, held, step_dt, qd_lim, weights, off, obs,
+                      out)  # fmt: skip

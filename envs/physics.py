@@ -96,6 +96,7 @@ class ArmPhysics:
         robot_kwargs: dict | None = None,
         threads: int | str | None = None,
         randomize: Randomization | dict | None = None,
+        actuated=None,
     ):
         self.randomization = Randomization.from_value(randomize)
         self.robot = resolve_robot(robot, robot_kwargs)
@@ -132,7 +133,8 @@ class ArmPhysics:
         self.t = np.zeros(self.num)  # time since reset, seconds
         self.unstable = np.zeros(self.num, bool)
         self.at_limit = np.zeros(self.num, bool)  # some joint at its position stop after the last step
-        self.a = np.zeros((self.num, n))  # the last clipped action
+        self.a = np.zeros((self.num, n))  # the last clipped action, a column per joint (0 for a passive one)
+        self._set_actuated(actuated)
         if threads == "auto":
             threads = None
         elif threads is not None:
@@ -147,6 +149,26 @@ class ArmPhysics:
             self._check_randomization()
             self.draws = ArmDraws(self.randomization, self.robot, self.num, self._damping, self.tau_limits)
         self._load_kernels()
+
+    def _set_actuated(self, actuated):
+        """:attr:`actuated`, the joints with a motor (``None``: all), checked: a passive joint's torque is 0 (ch 8's
+        equations with that row's torque zero), so neither velocity control nor gravity compensation, which drive
+        every joint, apply."""
+        n = self.n
+        if actuated is None:
+            mask = np.ones(n, dtype=bool)
+        else:
+            mask = np.asarray(actuated)
+            if mask.dtype != bool or mask.shape != (n,) or not mask.any():
+                raise ValueError(f"actuated must be {n} booleans, one a joint (True: it has a motor), at least one "
+                                 f"True; got {actuated!r}")  # fmt: skip
+        if not mask.all() and (self.control == "velocity" or self.gravity_compensation):
+            raise ValueError("a passive joint (actuated=False) has no motor: control='velocity' and "
+                             "gravity_compensation=True need every joint actuated")  # fmt: skip
+        #: the joints with a motor, ``(n,)`` booleans; the action has one entry for each (:attr:`m`)
+        self.actuated = mask
+        self.m = int(mask.sum())
+        self._every_joint = bool(mask.all())
 
     def _load_kernels(self):
         """The companions' kernels, loaded from the disk cache: :attr:`fused` (:mod:`mr_gym.envs.fused`), and for
@@ -270,12 +292,14 @@ class ArmPhysics:
         a = np.asarray(action)
         if a.dtype.kind not in "fiu":
             raise ValueError(f"action must be real numbers; got an array of {a.dtype} ({str(action)[:80]})")
-        if a.shape != self.a.shape:
-            if not (self.num == 1 and a.shape == (self.n,)):
-                raise ValueError(
-                    f"action must have shape {(self.n,) if self.num == 1 else self.a.shape}; got {a.shape}"
-                )
-        self.a[...] = a
+        shape = (self.num, self.m)
+        if a.shape != shape:
+            if not (self.num == 1 and a.shape == (self.m,)):
+                raise ValueError(f"action must have shape {(self.m,) if self.num == 1 else shape}; got {a.shape}")
+        if self._every_joint:
+            self.a[...] = a
+        else:  # a passive joint's column stays 0: no torque
+            self.a[:, self.actuated] = a.reshape(shape)
         sim = self.sim
         if self.draws is None:
             bad = self._physics(

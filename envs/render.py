@@ -83,20 +83,38 @@ class Renderer:
         if "reference" in extras:  # a ghost of the reference configuration
             self._arm(d, skeleton(self.robot, extras["reference"], self.home), (200, 200, 210), (200, 200, 210), 5)
         pts = skeleton(self.robot, q, self.home)
-        self._arm(d, pts, (40, 90, 160), (25, 40, 70), 7)
+        self._arm(d, pts, (40, 90, 160), (25, 40, 70), 7, extras.get("passive"))
         e = self._px(pts[-1])
         d.ellipse([e[0] - 5, e[1] - 5, e[0] + 5, e[1] + 5], fill=(40, 170, 80))
         if "target" in extras:
             t = self._px(extras["target"])
             d.ellipse([t[0] - 7, t[1] - 7, t[0] + 7, t[1] + 7], outline=(210, 50, 40), width=3)
+        for key, width in (("target_frame", 4), ("tip_frame", 2)):  # a frame's axes: x red, y green, z blue
+            if key in extras:
+                self._axes(d, np.asarray(extras[key], float), width)
         return np.asarray(img, dtype=np.uint8)
 
-    def _arm(self, d, pts, link, joint, width):
+    #: the drawn axes' length, pixels
+    AXIS_PIXELS = 28
+
+    def _axes(self, d, T, width):
+        """The axes of the frame ``T`` (4, 4) drawn from its origin, :data:`AXIS_PIXELS` long each."""
+        o = T[:3, 3]
+        length = self.AXIS_PIXELS / self.scale
+        for k, colour in enumerate(((220, 40, 40), (40, 170, 60), (40, 80, 220))):
+            d.line([self._px(o), self._px(o + length * T[:3, k])], fill=colour, width=width)
+
+    def _arm(self, d, pts, link, joint, width, passive=None):
+        """The links through ``pts`` and a disc at each joint (a ring, wider, at a ``passive`` one: no motor)."""
         px = [self._px(p) for p in pts]
         d.line(px, fill=link, width=width, joint="curve")
-        for x, y in px[:-1]:
+        for j, (x, y) in enumerate(px[:-1]):
             r = width * 0.8
-            d.ellipse([x - r, y - r, x + r, y + r], fill=joint)
+            if passive is not None and 1 <= j <= len(passive) and passive[j - 1]:  # px[0] is the base
+                r = width * 1.3
+                d.ellipse([x - r, y - r, x + r, y + r], fill=(250, 250, 247), outline=joint, width=3)
+            else:
+                d.ellipse([x - r, y - r, x + r, y + r], fill=joint)
 
     def show(self, frame, fps=50):
         """``render_mode="human"``: a matplotlib window, updated in place."""

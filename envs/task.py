@@ -14,6 +14,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
+from mr_gym.symbolic import distance_to_se3, project_to_se3
 from mr_gym.symbolic.checks import check_number, check_vector
 
 from .kernels import add_noise
@@ -26,7 +27,7 @@ class ArmTask:
     """A batch of ``num`` arms (:attr:`physics`) and one task on them (subclasses define the task).
 
     Physics arguments (``robot``, ``control``, ``sim`` or its fields, ``gravity_compensation``,
-    ``robot_kwargs``, ``threads``, ``randomize``) go to :class:`~mr_gym.envs.physics.ArmPhysics`. Subclasses set
+    ``robot_kwargs``, ``threads``, ``randomize``, ``actuated``) go to :class:`~mr_gym.envs.physics.ArmPhysics`. Subclasses set
     ``layout`` (an :class:`~mr_gym.envs.layout.ObsLayout`), ``single_observation_space`` and ``info_keys``, and
     implement :meth:`sample` and :meth:`compute`.
     """
@@ -36,7 +37,8 @@ class ArmTask:
     info_keys: tuple = ()
     #: the ``reset(options=...)`` keys a task takes, each with its kind: ``"joints"`` (``(n,)``, non-wrapping
     #: joints within their limits), ``"speeds"`` (``(n,)``, within ``qd_limits``), ``"point"`` (a task-space
-    #: point, ``(len(dims),)``, within the arm's reach)
+    #: point, ``(len(dims),)``, within the arm's reach), ``"pose"`` (a homogeneous transform ``(4, 4)``, to 1e-3,
+    #: projected onto SE(3), its position within the arm's reach)
     reset_options: dict = {}
     single_observation_space: gym.Space
     #: the physics a task runs on; the task takes its keyword arguments too
@@ -46,7 +48,7 @@ class ArmTask:
         self.physics = self.physics_class(num, robot, **physics)
         self.ctrl_cost = check_number("ctrl_cost", ctrl_cost)
         self.out = np.zeros((self.physics.num, len(self.info_keys) + 2))
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (self.physics.n,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (self.physics.m,), np.float32)  # the actuated joints
 
     # ----- what subclasses provide
     def sample(self, i: int, rng: np.random.Generator, options: dict) -> None:
@@ -109,7 +111,16 @@ class ArmTask:
         out = {}
         for key, value in options.items():
             kind = self.reset_options[key]
-            a = check_vector(f"options[{key!r}]", value, (len(self.dims),) if kind == "point" else (p.n,))
+            shape = (len(self.dims),) if kind == "point" else (4, 4) if kind == "pose" else (p.n,)
+            a = check_vector(f"options[{key!r}]", value, shape)
+            if kind == "pose":
+                if distance_to_se3(a) > 1e-3:
+                    raise ValueError(f"options[{key!r}] is not a homogeneous transform (ch 3): its distance from "
+                                     f"SE(3) is {distance_to_se3(a):.3g}")  # fmt: skip
+                a = project_to_se3(a)
+                if np.linalg.norm(a[:3, 3]) > self.reach:
+                    raise ValueError(f"options[{key!r}]'s position {a[:3, 3].tolist()} is out of the arm's reach "
+                                     f"({self.reach:.3g})")  # fmt: skip
             if kind == "joints" and p.outside_limits(a):
                 raise ValueError(f"options[{key!r}] = {a.tolist()} leaves the joint limits {p.q_limits.tolist()}")
             if kind == "speeds" and np.any(np.abs(a) > p.qd_limits):

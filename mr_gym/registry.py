@@ -18,8 +18,11 @@ __all__ = [
     "ALL_IDS",
     "ANY_ARM",
     "ENV_IDS",
+    "LONGER_EPISODES",
     "MAX_EPISODE_STEPS",
     "SPECS",
+    "SWING_LIMITS",
+    "SWING_SPEEDS",
     "TABLE",
     "TABLE_DAMPING",
     "register",
@@ -35,6 +38,14 @@ TABLE_DAMPING = {"planar_2r": (2.0, 0.5), "planar_3r": (3.0, 0.6, 0.1)}
 _REACH = ("reach:ReachEnv", "reach:ReachVectorEnv")
 _GOAL = ("reach:GoalReachEnv", "reach:GoalReachVectorEnv")
 _TRACK = ("track:TorqueTrackEnv", "track:TorqueTrackVectorEnv")
+_POSE = ("pose:PoseReachEnv", "pose:PoseReachVectorEnv")
+_GOAL_POSE = ("pose:GoalPoseReachEnv", "pose:GoalPoseReachVectorEnv")
+_SWING = ("swingup:SwingUpEnv", "swingup:SwingUpVectorEnv")
+#: the underactuated 2R's torque limits (N m): the Pendubot's shoulder, the Acrobot's elbow; too small to lift the
+#: arm directly (19.6 N m holds it straight out, 4.9 N m its forearm)
+SWING_LIMITS = (8.0, 4.0)
+#: and their speed limits (rad/s): a free swing up passes 4 pi, the table-top arms' limit
+SWING_SPEEDS = (6 * 3.141592653589793, 6 * 3.141592653589793)
 
 #: id -> (single env, vector env, keyword arguments); the envs are ``mr_gym.envs.tasks.<module>:<class>``
 SPECS = {
@@ -55,6 +66,30 @@ SPECS = {
     "mr/ReachPanda-v0": (*_REACH, {"robot": "panda"}),
     "mr/GoalReachPanda-v0": (*_GOAL, {"robot": "panda"}),
     "mr/TorqueTrackPanda-v0": (*_TRACK, {"robot": "panda"}),
+    # full-pose targets (position and orientation, the matrix logarithm's error twist), with goal twins for HER
+    "mr/PoseReachUR5-v0": (*_POSE, {"robot": "ur5"}),
+    "mr/PoseReachPanda-v0": (*_POSE, {"robot": "panda"}),
+    "mr/GoalPoseReachUR5-v0": (*_GOAL_POSE, {"robot": "ur5"}),
+    "mr/GoalPoseReachPanda-v0": (*_GOAL_POSE, {"robot": "panda"}),
+    # underactuated swing-up: the planar 2R in a vertical plane with one passive joint
+    "mr/AcrobotSwingUp-v0": (
+        *_SWING,
+        {
+            "robot": "planar_2r",
+            "robot_kwargs": {"tau_limits": SWING_LIMITS, "qd_limits": SWING_SPEEDS},
+            "actuated": (False, True),
+            "substeps": 4,
+        },
+    ),
+    "mr/PendubotSwingUp-v0": (
+        *_SWING,
+        {
+            "robot": "planar_2r",
+            "robot_kwargs": {"tau_limits": SWING_LIMITS, "qd_limits": SWING_SPEEDS},
+            "actuated": (True, False),
+            "substeps": 4,
+        },
+    ),
 }
 #: the families for any arm: ``gym.make("mr/Reach-v0", robot=<a Robot, a shipped name or a URDF path>)``;
 #: ``robot`` is registered as ``None`` (no arm), so leaving it out is an error that lists the choices
@@ -62,12 +97,16 @@ ANY_ARM = {
     "mr/Reach-v0": (*_REACH, {"robot": None}),
     "mr/GoalReach-v0": (*_GOAL, {"robot": None}),
     "mr/TorqueTrack-v0": (*_TRACK, {"robot": None}),
+    "mr/PoseReach-v0": (*_POSE, {"robot": None}),
+    "mr/GoalPoseReach-v0": (*_GOAL_POSE, {"robot": None}),
 }
 #: the registered ids with a fixed arm (every test runs on each)
 ENV_IDS = tuple(SPECS)
 #: every registered id: those and the any-arm families
 ALL_IDS = ENV_IDS + tuple(ANY_ARM)
 MAX_EPISODE_STEPS = 200
+#: the ids whose episodes are longer (steps): a swing-up takes several swings, then 2 s upright
+LONGER_EPISODES = {"mr/AcrobotSwingUp-v0": 500, "mr/PendubotSwingUp-v0": 500}
 
 
 def register() -> None:
@@ -80,7 +119,7 @@ def register() -> None:
                 id=env_id,
                 entry_point=f"mr_gym.envs.tasks.{single}",
                 vector_entry_point=f"mr_gym.envs.tasks.{vector}",
-                max_episode_steps=MAX_EPISODE_STEPS,
+                max_episode_steps=LONGER_EPISODES.get(env_id, MAX_EPISODE_STEPS),
                 kwargs=kwargs,
             )
 

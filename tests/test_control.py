@@ -156,8 +156,10 @@ def test_ilqr_checks_its_arguments(ur5_reach):
         ilqr(m, q0, np.zeros(6), cost, 0, 0.01)
     with pytest.raises(ValueError, match="tau_init must have shape"):
         ilqr(m, q0, np.zeros(6), cost, 10, 0.01, tau_init=np.zeros((9, 6)))
-    with pytest.raises(ValueError, match="tau_limits must be positive"):
+    with pytest.raises(ValueError, match=r"tau_limits must be non-negative \(0: a passive joint\), not all 0"):
         ilqr(m, q0, np.zeros(6), cost, 10, 0.01, tau_limits=0.0)
+    with pytest.raises(ValueError, match="tau_limits must be non-negative"):
+        ilqr(m, q0, np.zeros(6), cost, 10, 0.01, tau_limits=[1, 1, 1, 1, 1, -1])
     with pytest.raises(ValueError, match="target must be a finite 4 x 4 pose"):
         PoseCost(m, np.eye(3), q0)
     with pytest.raises(ValueError, match="w_torque must be positive"):

@@ -220,3 +220,96 @@ def test_the_derivatives_template_is_a_real_module():
     A, B = P[:, : 2 * n], P[:, 2 * n :]
     np.testing.assert_allclose(A, np.block([[np.eye(n), 0.1 * np.eye(n)], [np.zeros((n, n)), np.eye(n)]]))
     np.testing.assert_allclose(B, np.vstack([0.01 * np.eye(n), 0.1 * np.eye(n)]))
+    p = np.ones(10 * n)  # the parametric entry points: the same, and False (nothing computed) for a NaN
+    assert t.forward_dynamics_derivatives_p_1(z, z, np.ones(n), p, *out)
+    np.testing.assert_array_equal(out[2], np.eye(n))
+    P2 = np.empty_like(P)
+    assert t.step_derivatives_p_1(z.copy(), z.copy(), np.ones(n), z, p, 0.1, 1, 0, P2)
+    np.testing.assert_array_equal(P2, P)
+    p[0] = np.nan
+    assert not t.inverse_dynamics_derivatives_p_1(z, z, z, p, *out)
+
+
+@pytest.mark.parametrize("name", ["planar_2r", "ur5", "prismatic_urdf"])
+def test_parametric_derivatives_against_pinocchio_with_those_inertias(name):
+    """The parametric model's derivatives (``params=``): at other inertias (masses scaled, a payload, a centre of
+    mass moved) pinocchio's ``computeRNEADerivatives`` / ``computeABADerivatives`` of a model with those inertias,
+    to 1e-9 norm-wise; at the robot's own, the baked model's derivatives; a batch with one vector per state equal to
+    its states one by one."""
+    from tests.test_parametric import perturbations, pinocchio_with
+
+    r = ARMS[name]()
+    m = compile_model(r, progress=False)
+    for what, p in perturbations(r).items():
+        model = pinocchio_with(r, p)
+        data = model.createData()
+        for seed in range(2):
+            q, qd, qdd = _state(r.n, 20 + seed)
+            dq, dqd, M = m.inverse_dynamics_derivatives(q, qd, qdd, params=p)
+            pin.computeRNEADerivatives(model, data, q, qd, qdd)
+            _close(dq, data.dtau_dq, 1e-9)
+            _close(dqd, data.dtau_dv, 1e-9)
+            _close(M, np.triu(data.M) + np.triu(data.M, 1).T, 1e-9)
+            tau = pin.rnea(model, data, q, qd, qdd)
+            aq, aqd, Minv = m.forward_dynamics_derivatives(q, qd, tau, params=p)
+            pin.computeABADerivatives(model, data, q, qd, tau)
+            tol = 1e-9 * max(1.0, 1e-3 * np.linalg.cond(M))
+            _close(aq, data.ddq_dq, tol)
+            _close(aqd, data.ddq_dv, tol)
+            _close(Minv, np.triu(data.Minv) + np.triu(data.Minv, 1).T, tol)
+            if what == "own":  # to 1e-10: the parametric model's chain is the robot's rounded to 12 decimals
+                for a, b in zip((dq, dqd, M, aq, aqd, Minv), (*m.inverse_dynamics_derivatives(q, qd, qdd),
+                                *m.forward_dynamics_derivatives(q, qd, tau)), strict=True):  # fmt: skip
+                    _close(a, b, 1e-10)
+    rng = np.random.default_rng(5)
+    Q, QD, X = rng.uniform(-2, 2, (3, r.n)), rng.normal(size=(3, r.n)), rng.normal(size=(3, r.n))
+    P = np.array(list(perturbations(r).values())[1:])  # one vector per state
+    for method in (m.inverse_dynamics_derivatives, m.forward_dynamics_derivatives):
+        batch = method(Q, QD, X, params=P)
+        shared = method(Q, QD, X, params=P[0])  # one vector for every state
+        for i in range(3):
+            for a, b, c in zip(batch, method(Q[i], QD[i], X[i], params=P[i]), shared, strict=True):
+                np.testing.assert_array_equal(a[i], b)
+                if i == 0:
+                    np.testing.assert_array_equal(c[0], b)
+
+
+def test_parametric_step_derivatives_are_the_finite_differences_of_the_parametric_step():
+    """``step_derivatives(params=)`` against central differences of ``step(params=)`` (a payload on the UR5),
+    its state bit-identical to that step's, and different from the robot's own (the payload is felt)."""
+    from tests.test_parametric import perturbations
+
+    r = robots.ur5()
+    m = compile_model(r, progress=False)
+    p = perturbations(r)["payload"]
+    rng = np.random.default_rng(6)
+    q, qd, tau = rng.uniform(-2, 2, 6), rng.normal(size=6), 20 * rng.normal(size=6)
+    for method in ("euler", "rk4"):
+
+        def step(x):
+            return np.concatenate(m.step(x[:6], x[6:12], x[12:], 0.01, 2, method, damping=r.damping, params=p))  # noqa: B023
+
+        A, B = m.step_derivatives(q, qd, tau, 0.01, 2, method, damping=r.damping, params=p)
+        np.testing.assert_allclose(np.hstack([A, B]), _central(step, np.concatenate([q, qd, tau]), 1e-6), atol=1e-7)
+        _, B0 = m.step_derivatives(q, qd, tau, 0.01, 2, method, damping=r.damping)
+        assert np.abs(B - B0).max() > 1e-4  # the payload changes the step's slope
+        q1, qd1, _ = m.step_with_derivatives(q, qd, tau, 0.01, 2, method, damping=r.damping, params=p)
+        q2, qd2 = m.step(q, qd, tau, 0.01, 2, method, damping=r.damping, params=p)
+        np.testing.assert_array_equal(q1, q2)
+        np.testing.assert_array_equal(qd1, qd2)
+
+
+def test_parametric_derivatives_refuse_bad_parameters_by_name():
+    m = compile_model(robots.planar_2r(), progress=False)
+    z = np.zeros(2)
+    p = m.parameters
+    with pytest.raises(ValueError, match=r"params must have shape \(20,\)"):
+        m.forward_dynamics_derivatives(z, z, z, params=p[:-1])
+    bad = p.copy()
+    bad[3] = np.nan
+    with pytest.raises(ValueError, match=r"params must be finite; entries \[3\]"):
+        m.inverse_dynamics_derivatives(z, z, z, params=bad)
+    with pytest.raises(ValueError, match="params must be finite"):
+        m.step_derivatives(z, z, z, 0.01, params=bad)
+    with pytest.raises(ValueError, match=r"or \(2, 20\) for one vector per state"):
+        m.forward_dynamics_derivatives(np.zeros((2, 2)), np.zeros((2, 2)), np.zeros((2, 2)), params=np.zeros((3, 20)))

@@ -74,7 +74,18 @@ def _assert_steps_equal(s1, s2):
 
 
 @pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP], ids=lambda m: m.name)
-@pytest.mark.parametrize("env_id", ["mr/Reach2R-v0", "mr/ReachUR5-v0", "mr/GoalReachUR5-v0", "mr/TorqueTrack2R-v0"])
+@pytest.mark.parametrize(
+    "env_id",
+    [
+        "mr/Reach2R-v0",
+        "mr/ReachUR5-v0",
+        "mr/GoalReachUR5-v0",
+        "mr/TorqueTrack2R-v0",
+        "mr/PoseReachUR5-v0",
+        "mr/GoalPoseReachPanda-v0",
+        "mr/PendubotSwingUp-v0",
+    ],
+)
 def test_vector_env_equals_single_envs(env_id, mode):
     """Native vector env vs Gymnasium's SyncVectorEnv of single envs in the same autoreset mode, across
     autoresets (short episodes): observations, rewards, flags, and (same step) the final observations and infos."""
@@ -300,7 +311,17 @@ def test_goal_env_compute_reward_is_vectorised_and_matches_step():
     assert np.all(u.compute_reward(ag, ag + 1.0, None) == -1.0)
 
 
-@pytest.mark.parametrize("env_id", IDS)
+#: the ids whose baseline does not solve every episode yet, and why (a strict xfail: it fails the suite once fixed)
+UNSOLVED = {
+    "mr/AcrobotSwingUp-v0": "the Acrobot's LQR catch: with a 4 N m elbow its basin at upright is under 0.05 rad, "
+    "and the plan's own gains do not hold it either (docs/environments.md)",
+}
+
+
+@pytest.mark.parametrize(
+    "env_id",
+    [pytest.param(i, marks=pytest.mark.xfail(strict=True, reason=UNSOLVED[i])) if i in UNSOLVED else i for i in IDS],
+)
 def test_model_based_baselines_solve_the_tasks(env_id):
     res = evaluate(env_id, envs.baselines.baseline_for, episodes=10, seed=100)
     assert res["success_rate"] == 1.0, res

@@ -1,12 +1,27 @@
-"""The tasks: reaching a point (and its goal-conditioned form) and tracking a joint trajectory."""
+"""The tasks: reaching a point (and its goal-conditioned form), reaching a full pose (and its goal-conditioned
+form) and tracking a joint trajectory."""
 
+from .pose import (
+    GoalPoseReachEnv,
+    GoalPoseReachTask,
+    GoalPoseReachVectorEnv,
+    PoseReachEnv,
+    PoseReachTask,
+    PoseReachVectorEnv,
+)
 from .reach import GoalReachEnv, GoalReachTask, GoalReachVectorEnv, ReachEnv, ReachTask, ReachVectorEnv
 from .track import TorqueTrackEnv, TorqueTrackVectorEnv, TrackTask
 
 __all__ = [
+    "GoalPoseReachEnv",
+    "GoalPoseReachTask",
+    "GoalPoseReachVectorEnv",
     "GoalReachEnv",
     "GoalReachTask",
     "GoalReachVectorEnv",
+    "PoseReachEnv",
+    "PoseReachTask",
+    "PoseReachVectorEnv",
     "ReachEnv",
     "ReachTask",
     "ReachVectorEnv",

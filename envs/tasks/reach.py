@@ -13,7 +13,16 @@ from ..layout import ObsLayout
 from ..task import ArmTask
 from .sampling import sample_around_home
 
-__all__ = ["GoalReachEnv", "GoalReachTask", "GoalReachVectorEnv", "ReachEnv", "ReachTask", "ReachVectorEnv"]
+__all__ = [
+    "GoalConditioned",
+    "GoalEnv",
+    "GoalReachEnv",
+    "GoalReachTask",
+    "GoalReachVectorEnv",
+    "ReachEnv",
+    "ReachTask",
+    "ReachVectorEnv",
+]
 
 
 class ReachTask(ArmTask):
@@ -22,6 +31,8 @@ class ReachTask(ArmTask):
     name = "reach"
     info_keys = ("distance", "reward_dist", "reward_ctrl")
     reset_options = {"target": "point", "q": "joints", "qd": "speeds"}
+    #: the fused kernel (``<name>_serial`` / ``_parallel`` of :mod:`mr_gym.envs.fused`) that observes the task
+    observe_kernel = "reach"
 
     def __init__(
         self,
@@ -51,13 +62,16 @@ class ReachTask(ArmTask):
         at_home = p.model.fk(np.zeros(r.n) if self.home is None else self.home)[2, 3]
         self._floor = 0.05 if not r.planar and at_home > 0 else None  # see _good_target
         self.target = np.zeros((p.num, len(self.dims)))
-        n, k = p.n, len(self.dims)
-        self.layout = ObsLayout([("cos_q", n), ("sin_q", n), ("qd", n), ("tip", k), ("target", k), ("error", k)])
-        #: the fused kernel's ``off`` argument: where each of its fields starts
-        self._offsets = self.layout.offsets(("cos_q", "sin_q", "qd", "tip", "target", "error"))
+        self.layout = ObsLayout(self._fields(p.n, len(self.dims)))
+        #: the fused kernel's ``off`` argument: where each of its fields starts, in the layout's order
+        self._offsets = self.layout.offsets(list(self.layout))
         self.single_observation_space = self._space()
         self.alloc_obs()
-        p.thread_choice("observe", "reach")
+        p.thread_choice("observe", self.observe_kernel)
+
+    def _fields(self, n, k):
+        """The observation's fields ``(name, size)`` in order, for ``n`` joints and targets of ``k`` coordinates."""
+        return [("cos_q", n), ("sin_q", n), ("qd", n), ("tip", k), ("target", k), ("error", k)]
 
     def _bounds(self):
         R = self.reach
@@ -90,16 +104,23 @@ class ReachTask(ArmTask):
             return bool(np.all(np.abs(p.model.gravity_forces(q)) <= self.HOLD_FRACTION * p.tau_limits))
         return True
 
-    def sample(self, i, rng, options):
+    def target_pose(self, rng):
+        """A target the arm can reach: the tool pose ``T_sb`` (4, 4) of a random configuration around home (or
+        within the limits) that passes :meth:`_good_target` (the last of 1000 tries if none does)."""
         p = self.physics
         for _ in range(1000):
             qt = sample_around_home(p, self.home, rng, 1.2)
-            tip = p.model.fk(qt)[:3, 3]
-            if self._good_target(qt, tip):
+            T = p.model.fk(qt)
+            if self._good_target(qt, T[:3, 3]):
                 break
+        return T
+
+    def sample(self, i, rng, options):
+        p = self.physics
+        T = self.target_pose(rng)
         p.q[i] = sample_around_home(p, self.home, rng, 0.3)
         p.qd[i] = 0.0
-        self.target[i] = tip[self.dims]
+        self.target[i] = T[self.dims, 3]
         for key, where in (("target", self.target), ("q", p.q), ("qd", p.qd)):
             if key in options:
                 where[i] = options[key]
@@ -118,19 +139,18 @@ class ReachTask(ArmTask):
         return {"target": t}
 
 
-class GoalReachTask(ReachTask):
-    """The reaching task as ``observation / achieved_goal / desired_goal`` for hindsight experience replay."""
+class GoalConditioned:
+    """What makes a task goal-conditioned (mixed in before the task): a ``reward_type`` and a ``Dict`` observation
+    of :attr:`GOAL_KEYS`, each a span of the task's flat layout."""
 
-    name = "goal_reach"
+    #: the Dict observation's keys, each a span of the flat layout: (first field, last field)
+    GOAL_KEYS: dict = {}
 
     def __init__(self, num=1, robot="ur5", *, reward_type: str = "sparse", **kwargs):
         if reward_type not in ("sparse", "dense"):
             raise ValueError(f"reward_type must be 'sparse' or 'dense'; got {reward_type!r}")
         self.reward_type = reward_type
         super().__init__(num, robot, **kwargs)
-
-    #: the Dict observation's keys, each a span of the flat layout: (first field, last field)
-    GOAL_KEYS = {"observation": ("cos_q", "tip"), "achieved_goal": ("tip", "tip"), "desired_goal": ("target", "target")}
 
     def _space(self):
         flat = self.observation_box()
@@ -143,6 +163,13 @@ class GoalReachTask(ReachTask):
     def observe(self):
         parts = {key: self.obs[:, self.layout.span(*span)] for key, span in self.GOAL_KEYS.items()}
         return {key: parts[key].copy() for key in self.single_observation_space.spaces}  # the space's key order
+
+
+class GoalReachTask(GoalConditioned, ReachTask):
+    """The reaching task as ``observation / achieved_goal / desired_goal`` for hindsight experience replay."""
+
+    name = "goal_reach"
+    GOAL_KEYS = {"observation": ("cos_q", "tip"), "achieved_goal": ("tip", "tip"), "desired_goal": ("target", "target")}
 
     def compute_reward(self, achieved_goal, desired_goal, info=None):
         """Vectorised over any leading batch shape, as SB3's ``HerReplayBuffer`` calls it."""
@@ -227,7 +254,15 @@ class ReachVectorEnv(ArmVectorEnv, VectorEnv):  # VectorEnv named: skrl reads di
     task_class = ReachTask
 
 
-class GoalReachEnv(ArmEnv):
+class GoalEnv:
+    """An env whose task is goal-conditioned (mixed in before the env class): its ``compute_reward``, as
+    Gymnasium-Robotics' ``GoalEnv`` and SB3's ``HerReplayBuffer`` call it."""
+
+    def compute_reward(self, achieved_goal, desired_goal, info=None):
+        return self.task.compute_reward(achieved_goal, desired_goal, info)
+
+
+class GoalReachEnv(GoalEnv, ArmEnv):
     __doc__ = (
         """The reaching task in goal-conditioned form, for hindsight experience replay (SB3's ``HerReplayBuffer``).
 
@@ -248,14 +283,8 @@ class GoalReachEnv(ArmEnv):
     )
     task_class = GoalReachTask
 
-    def compute_reward(self, achieved_goal, desired_goal, info=None):
-        return self.task.compute_reward(achieved_goal, desired_goal, info)
 
-
-class GoalReachVectorEnv(ArmVectorEnv, VectorEnv):  # VectorEnv named: skrl reads direct bases
+class GoalReachVectorEnv(GoalEnv, ArmVectorEnv, VectorEnv):  # VectorEnv named: skrl reads direct bases
     """The native batched form of :class:`GoalReachEnv`."""
 
     task_class = GoalReachTask
-
-    def compute_reward(self, achieved_goal, desired_goal, info=None):
-        return self.task.compute_reward(achieved_goal, desired_goal, info)

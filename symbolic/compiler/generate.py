@@ -51,6 +51,7 @@ DERIVATIVES_TEMPLATE_PATH = Path(__file__).with_name("template_derivatives.py")
 _BEGIN, _END = "# -- generated kernels --\n", "# -- end of stand-ins --\n"
 _BAKED = "# -- a baked model's entry points --\n"  # the template's solver and integrators end here
 _PARAMETRIC = "# -- end of template --\n"  # the parametric template's entry points begin here
+_PARAMETRIC_ENTRIES = "# -- a parametric model's entry points --\n"  # the derivatives template's, after the baked ones
 #: the templates as this process read them on import, with the rest of the generator (cache.generator_hash)
 _TEMPLATES = {path: path.read_text() for path in (TEMPLATE_PATH, PARAMETRIC_TEMPLATE_PATH, DERIVATIVES_TEMPLATE_PATH)}
 
@@ -66,8 +67,11 @@ def _template_parts(n: int, part: str = "core") -> tuple[str, str]:
         raise RuntimeError(f"{TEMPLATE_PATH} has no line 'N = ...' to set the joint count in")
     if part == "parametric":
         tail = tail.split(_BAKED)[0] + _TEMPLATES[PARAMETRIC_TEMPLATE_PATH].split(_PARAMETRIC)[1]
-    if part == "derivatives":  # the solver and the integrators (the rollout's), then the derivatives
-        tail = tail.split(_BAKED)[0] + _TEMPLATES[DERIVATIVES_TEMPLATE_PATH].split(_PARAMETRIC)[1]
+    if part in ("derivatives", "parametric_derivatives"):  # the solver and the integrators, then the derivatives'
+        helpers, entries = _TEMPLATES[DERIVATIVES_TEMPLATE_PATH].split(_PARAMETRIC)[1].split(_BAKED)
+        baked, parametric = entries.split(_PARAMETRIC_ENTRIES)  # helpers, then the entry points of one kind
+        entries = _BAKED + baked if part == "derivatives" else _PARAMETRIC_ENTRIES + parametric
+        tail = tail.split(_BAKED)[0] + helpers + entries
     return head, tail
 
 
@@ -75,9 +79,10 @@ def _template_parts(n: int, part: str = "core") -> tuple[str, str]:
 #: Christoffel symbols (the largest by far: generated and compiled only when first asked for), the
 #: parametric model (the inertial parameters an argument) and the joint-torque regressor (both also generated
 #: when first asked for, and keyed by the kinematic chain alone: :data:`CHAIN_PARTS`), and the derivatives of
-#: inverse and forward dynamics (first use too; they call the core module's ``bias_1``)
-PARTS = ("core", "christoffel", "parametric", "regressor", "derivatives")
-CHAIN_PARTS = ("parametric", "regressor")
+#: inverse and forward dynamics (first use too; they call the core module's ``bias_1``), of a baked model and of
+#: the parametric one (which calls the parametric module's)
+PARTS = ("core", "christoffel", "parametric", "regressor", "derivatives", "parametric_derivatives")
+CHAIN_PARTS = ("parametric", "regressor", "parametric_derivatives")
 
 
 #: the decimals a parametric model's kinematic data are rounded to, in its text and its cache key: a URDF's link
@@ -129,8 +134,8 @@ def generate_source(robot: Robot, progress=None, part: str = "core", free=None, 
     called after each kernel. ``free`` (the parametric part only): which of the ``10 n`` inertial parameters its
     kernels read (:func:`free_parameters`); the others enter as the constant 0, so the kernels are those of a
     sparser model (fewer operations to compile and to run). ``None``: all of them. ``core_module`` (the
-    derivatives part only, which it needs): the name the robot's core module is imported under, whose ``bias_1``
-    the derivatives call."""
+    derivatives parts only, which need it): the name the robot's core module (its parametric module, for the
+    parametric derivatives) is imported under, whose ``bias_1`` the derivatives call."""
     if part not in PARTS:
         raise ValueError(f"part must be one of {PARTS}; got {part!r}")
     free = free_parameters(robot.n, free)
@@ -165,15 +170,23 @@ def generate_source(robot: Robot, progress=None, part: str = "core", free=None, 
         emit("regressor", ["q", "qd", "qdd"], 2, [(f"out[{i}, {k}]", Y[i, k]) for i in range(n) for k in range(10 * n)],
              q_un + qd_un + qdd_un, {**qn, **qdn, **qddn})  # fmt: skip
         return "".join(parts)
-    if part == "derivatives":
+    if part in ("derivatives", "parametric_derivatives"):
         if not core_module:
-            raise ValueError("the derivatives part needs core_module, the name of the robot's core module")
-        statements, J = forward_jacobian(list(s.tau_newton_euler), [*s.q, *s.qd])
+            raise ValueError(f"the {part} part needs core_module, the name of the module whose bias_1 it calls")
+        names, p_un, imported = {**qn, **qdn, **qddn}, [], "bias_1"
+        if part == "derivatives":
+            tau = list(s.tau_newton_euler)
+        else:
+            _, _, rnea = _parametric_rnea(robot, s)
+            tau = list(rnea(s.qd, s.qdd, robot.gravity))
+            p_un, pn = unpack(parameter_symbols(n, "symengine"), "params")
+            names, imported = {**names, **pn}, "all_finite, bias_1"
+        statements, J = forward_jacobian(tau, [*s.q, *s.qd])
         partials = [(f"dq[{i}, {k}]", J[i][k]) for i in range(n) for k in range(n)]
         partials += [(f"dqd[{i}, {k}]", J[i][n + k]) for i in range(n) for k in range(n)]
-        lines = q_un + qd_un + qdd_un + program_lines(statements, partials, {**qn, **qdn, **qddn})
-        parts.append(f"from {core_module} import bias_1  # the model's own: compiled once for both modules\n\n\n")
-        parts.append("@helper\ndef id_partials(q, qd, qdd, dq, dqd):\n" + "\n".join(lines) + "\n\n")
+        lines = q_un + qd_un + qdd_un + p_un + program_lines(statements, partials, names)
+        parts.append(f"from {core_module} import {imported}  # the model's own: compiled once for both modules\n\n\n")
+        parts.append("@helper\ndef id_partials(q, qd, qdd, dq, dqd, params=None):\n" + "\n".join(lines) + "\n\n")
         if progress is not None:
             progress("id_partials")
         parts.append(tail)

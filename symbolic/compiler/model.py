@@ -197,7 +197,8 @@ def _module(robot, part, cache, progress, free=None):
 
         def generate():
             say = (lambda k: _say(progress, f"  generated {k}")) if progress else None
-            core = module_name(module_path(robot, directory, "core")) if part == "derivatives" else None
+            imports = {"derivatives": "core", "parametric_derivatives": "parametric"}.get(part)  # whose bias_1
+            core = module_name(module_path(robot, directory, imports)) if imports else None
             return generate_source(robot, progress=say, part=part, free=free, core_module=core)
 
         what = part if free is None else f"{part}, {int(np.sum(free))} of {free.size} parameters free"
@@ -345,6 +346,15 @@ class CompiledModel:
         ``inverse_dynamics_derivatives_1`` / ``_b``, ``forward_dynamics_derivatives_1`` / ``_b``,
         ``step_derivatives_1`` / ``_b``, ``rollout``), generated and compiled on first use."""
         return self._part("derivatives")
+
+    @property
+    def parametric_derivative_kernels(self) -> KernelSet:
+        """The raw kernels of the parametric model's derivatives (``inverse_dynamics_derivatives_p_1`` / ``_b``,
+        ``forward_dynamics_derivatives_p_1`` / ``_b``, ``step_derivatives_p_1`` / ``_b``: ``params`` after the
+        state, ``False`` if it is not all finite), generated on first use and keyed by the kinematic chain, as
+        :attr:`parametric_kernels` (whose ``bias_1`` they call)."""
+        _ = self.parametric_kernels  # imported first: the derivatives import its bias_1 by name
+        return self._part("parametric_derivatives")
 
     def parametric_kernels_for(self, free) -> KernelSet:
         """The kernels of a sparser parametric module: one that reads only the inertial parameters ``free`` (a
@@ -577,21 +587,44 @@ class CompiledModel:
         return self._run("forward_dynamics", (self.n,), q, qd, tau, params=params)
 
     # ----- derivatives (ch 8; analytical, as pinocchio's computeRNEADerivatives / computeABADerivatives)
-    def inverse_dynamics_derivatives(self, q, qd, qdd):
+    def inverse_dynamics_derivatives(self, q, qd, qdd, params=None):
         """The partial derivatives of inverse dynamics ``tau = M(q) qdd + c(q, qd) + g(q)`` (ch 8, eq 8.1):
         ``(dtau/dq, dtau/dqd, M)``, each ``(n, n)`` (``[i, k] = dtau_i / dx_k``), or ``(B, n, n)`` for a batch;
         ``dtau/dqdd`` is ``M(q)``. The Newton-Euler torques (ch 8.3.2) differentiated symbolically, printed after
-        common-subexpression elimination, compiled on first use (:mod:`~mr_gym.symbolic.compiler.template_derivatives`)."""
-        return self._derivatives("inverse_dynamics_derivatives", q, qd, qdd)
+        common-subexpression elimination, compiled on first use (:mod:`~mr_gym.symbolic.compiler.template_derivatives`).
+        ``params``: the inertial parameters (the class docstring; the parametric model's derivatives,
+        :attr:`parametric_derivative_kernels`)."""
+        return self._derivatives("inverse_dynamics_derivatives", q, qd, qdd, params=params)
 
-    def forward_dynamics_derivatives(self, q, qd, tau):
+    def forward_dynamics_derivatives(self, q, qd, tau, params=None):
         """The partial derivatives of forward dynamics ``qdd = M(q)^-1 (tau - c(q, qd) - g(q))`` (ch 8.3.3):
         ``(dqdd/dq, dqdd/dqd, M^-1)``, each ``(n, n)``, or ``(B, n, n)``; ``dqdd/dtau`` is ``M^-1``. By the chain
         rule through one Cholesky solve: ``dqdd/dx = -M^-1 dtau/dx``, the torques' partials taken at ``qdd``
-        (:meth:`inverse_dynamics_derivatives`)."""
-        return self._derivatives("forward_dynamics_derivatives", q, qd, tau)
+        (:meth:`inverse_dynamics_derivatives`). ``params``: the inertial parameters, as there."""
+        return self._derivatives("forward_dynamics_derivatives", q, qd, tau, params=params)
 
-    def _derivatives(self, name, *args):
+    def _derivatives(self, name, *args, params=None):
+        if params is not None:
+            try:  # fast path, one state and one vector of float64 arrays, the kernel ready (as _run_params)
+                if params.shape == self._pvec:
+                    for a in args:
+                        if a.shape != self._vec:
+                            break
+                    else:
+                        out = np.empty((3, self.n, self.n))
+                        if self._one_p[name](*args, params, out[0], out[1], out[2]):
+                            return out[0], out[1], out[2]
+                        self._ran(False, params)
+            except (AttributeError, TypeError, KeyError):
+                pass
+            kern, arrs, first = self._checked(name, (self.n, self.n), args, self.parametric_derivative_kernels,
+                                              name + "_p")  # fmt: skip
+            p = self._params(params, None if arrs[0].ndim == 1 else arrs[0].shape[0])
+            out = np.empty((3, *first.shape))
+            self._ran(kern(*arrs, p, out[0], out[1], out[2]), p)
+            if arrs[0].ndim == 1:
+                self._one_p[name] = kern
+            return out[0], out[1], out[2]
         kernels = self.derivative_kernels
         try:  # fast path, one state of float64 arrays
             for a in args:
@@ -652,18 +685,23 @@ class CompiledModel:
             self._ran(kern(q, qd, tau, b, p, float(dt), int(substeps), METHODS[method]), p)  # q, qd untouched if not
         return q, qd
 
-    def step_derivatives(self, q, qd, tau, dt: float, substeps: int = 1, method: str = "rk4", damping=None):
+    def step_derivatives(
+        self, q, qd, tau, dt: float, substeps: int = 1, method: str = "rk4", damping=None, params=None
+    ):
         """The linearization of :meth:`step` (the same arguments; what the environments integrate): ``(A, B)``
         with ``A = d(q', qd')/d(q, qd)`` ``(2n, 2n)`` and ``B = d(q', qd')/dtau`` ``(2n, n)``, or ``(B, 2n, 2n)``,
         ``(B, 2n, n)`` for a batch, of exactly the discrete map: semi-implicit Euler with its implicit damping
         (``qd' = qd + h a``, ``q' = q + h qd'``, ``(M + h B) a = tau - h(q, qd) - B qd``), or the four stages of
         RK4, each substep by the chain rule through :meth:`forward_dynamics_derivatives`' partials. Joint-limit
-        stops, which an environment applies after the step, are not part of it."""
-        _, _, P = self.step_with_derivatives(q, qd, tau, dt, substeps, method, damping)
+        stops, which an environment applies after the step, are not part of it. ``params``: the inertial
+        parameters (the class docstring), as :meth:`step` takes them."""
+        _, _, P = self.step_with_derivatives(q, qd, tau, dt, substeps, method, damping, params)
         n = self.n
         return P[..., : 2 * n], P[..., 2 * n :]
 
-    def step_with_derivatives(self, q, qd, tau, dt: float, substeps: int = 1, method: str = "rk4", damping=None):
+    def step_with_derivatives(
+        self, q, qd, tau, dt: float, substeps: int = 1, method: str = "rk4", damping=None, params=None
+    ):
         """:meth:`step` and :meth:`step_derivatives` in one pass: ``(q', qd', P)``, ``P = [A B]`` ``(2n, 3n)`` (or a
         batch), the new state bit-identical to :meth:`step`'s (a trajectory optimiser's rollout and its
         linearization at once)."""
@@ -674,8 +712,13 @@ class CompiledModel:
         one = q.ndim == 1
         n = self.n
         P = np.empty((2 * n, 3 * n) if one else (q.shape[0], 2 * n, 3 * n))
-        kern = self.derivative_kernels["step_derivatives_1" if one else "step_derivatives_b"]
-        kern(q, qd, tau, b, float(dt), int(substeps), METHODS[method], P)
+        if params is None:
+            kern = self.derivative_kernels["step_derivatives_1" if one else "step_derivatives_b"]
+            kern(q, qd, tau, b, float(dt), int(substeps), METHODS[method], P)
+        else:
+            p = self._params(params, None if one else q.shape[0])
+            kern = self.parametric_derivative_kernels["step_derivatives_p_1" if one else "step_derivatives_p_b"]
+            self._ran(kern(q, qd, tau, b, p, float(dt), int(substeps), METHODS[method], P), p)
         return q, qd, P
 
     def step_arguments(self, dt, substeps=1, method="rk4", damping=None) -> np.ndarray:

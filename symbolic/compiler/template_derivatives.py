@@ -25,13 +25,14 @@ import numpy as np
 # isort: split
 # -- template --
 from mr_gym.symbolic.compiler.template import N, bias_1, helper, integrate, kernel, prange, solve_fd  # M = I, h = 0
+from mr_gym.symbolic.compiler.template_parametric import all_finite
 from mr_gym.symbolic.jit.linalg import cholesky_solve_inplace
 
 
 @helper
-def id_partials(q, qd, qdd, dq, dqd):
+def id_partials(q, qd, qdd, dq, dqd, params=None):
     """Stand-in for the generated kernel: ``dtau/dq`` into ``dq`` and ``dtau/dqd`` into ``dqd`` (both (N, N));
-    the unit model's torques ``tau = qdd`` depend on neither."""
+    the unit model's torques ``tau = qdd`` depend on neither (a parametric model's read ``params``)."""
     for i in range(N):
         for j in range(N):
             dq[i, j] = 0.0
@@ -42,29 +43,30 @@ def id_partials(q, qd, qdd, dq, dqd):
 
 
 @helper
-def mass_matrix_into(q, M, hw):
-    """The whole of ``M(q)`` into ``M`` (``bias_1`` writes its lower triangle, and ``h`` into ``hw``)."""
-    bias_1(q, q, M, hw, None)
+def mass_matrix_into(q, M, hw, p=None):
+    """The whole of ``M(q)`` into ``M`` (``bias_1`` writes its lower triangle, and ``h`` into ``hw``; ``p``: a
+    parametric model's inertial parameters, ``None`` for a baked one, as for every helper here)."""
+    bias_1(q, q, M, hw, p)
     for i in range(N):
         for j in range(i):
             M[j, i] = M[i, j]
 
 
 @helper
-def accel_partials(q, qd, tau, b, h, a, aq, aqd, G, L, col):
+def accel_partials(q, qd, tau, b, h, a, aq, aqd, G, L, col, p=None):
     """``a = (M + h B)^-1 (tau - h(q, qd) - B qd)`` (the template's ``solve_fd``: ``B = diag(b)`` the viscous
     damping, ``h`` the step semi-implicit Euler treats it implicitly with, 0 for forward dynamics) into ``a``, and
     its partials ``da/dq = -K^-1 dID/dq``, ``da/dqd = -K^-1 (dID/dqd + B)``, ``da/dtau = K^-1`` (``K = M + h B``;
     ``ID`` the torques at ``qdd = a``: differentiate ``ID(q, qd, a) + B (qd + h a) = tau``) into ``aq``, ``aqd``,
     ``G``. ``L`` (N, N) and ``col`` (N,) are work arrays; NaN everywhere if ``K`` is not positive definite."""
-    if not solve_fd(q, qd, tau, b, h, a, L, col):  # a NaN, and so is every partial
+    if not solve_fd(q, qd, tau, b, h, a, L, col, p):  # a NaN, and so is every partial
         for i in range(N):
             for j in range(N):
                 aq[i, j] = np.nan
                 aqd[i, j] = np.nan
                 G[i, j] = np.nan
         return
-    id_partials(q, qd, a, aq, aqd)  # L holds the factor of M + h B
+    id_partials(q, qd, a, aq, aqd, p)  # L holds the factor of M + h B
     for k in range(N):
         aqd[k, k] += b[k]
         for i in range(N):
@@ -100,7 +102,7 @@ def chain(out, aq, aqd, G, Pq, Pqd):
 
 
 @helper
-def step_partials(q, qd, tau, b, dt, substeps, method, P, w, m, v):
+def step_partials(q, qd, tau, b, dt, substeps, method, P, w, m, v, p=None):
     """The step of the template's ``integrate`` (the same arithmetic, so it leaves the same ``q``, ``qd``), with
     the derivative of its result with respect to ``(q, qd, tau)`` into ``P`` (2N, 3N): ``A = P[:, :2N]``,
     ``B = P[:, 2N:]``, by the chain rule through each substep (semi-implicit Euler: ``qd' = qd + h a``,
@@ -117,7 +119,7 @@ def step_partials(q, qd, tau, b, dt, substeps, method, P, w, m, v):
     h = dt / substeps
     for _ in range(substeps):
         if method == 0:
-            accel_partials(q, qd, tau, b, h, a1, aq, aqd, G, L, col)
+            accel_partials(q, qd, tau, b, h, a1, aq, aqd, G, L, col, p)
             chain(d1, aq, aqd, G, Pq, Pqd)
             for i in range(N):
                 qd[i] += h * a1[i]
@@ -126,7 +128,7 @@ def step_partials(q, qd, tau, b, dt, substeps, method, P, w, m, v):
                     Pqd[i, c] += h * d1[i, c]
                     Pq[i, c] += h * Pqd[i, c]
             continue
-        accel_partials(q, qd, tau, b, 0.0, a1, aq, aqd, G, L, col)
+        accel_partials(q, qd, tau, b, 0.0, a1, aq, aqd, G, L, col, p)
         chain(d1, aq, aqd, G, Pq, Pqd)
         for i in range(N):
             qs[i] = q[i] + 0.5 * h * qd[i]
@@ -138,7 +140,7 @@ def step_partials(q, qd, tau, b, dt, substeps, method, P, w, m, v):
                 dqds[i, c] = Pqd[i, c] + 0.5 * h * d1[i, c]
                 dsq[i, c] = Pqd[i, c]
                 dsqd[i, c] = d1[i, c]
-        accel_partials(qs, qds, tau, b, 0.0, a2, aq, aqd, G, L, col)
+        accel_partials(qs, qds, tau, b, 0.0, a2, aq, aqd, G, L, col, p)
         chain(d2, aq, aqd, G, dqs, dqds)
         for i in range(N):
             sq[i] += 2.0 * qds[i]
@@ -150,7 +152,7 @@ def step_partials(q, qd, tau, b, dt, substeps, method, P, w, m, v):
                 dsqd[i, c] += 2.0 * d2[i, c]
                 dqs[i, c] = Pq[i, c] + 0.5 * h * dqds[i, c]
                 dqds[i, c] = Pqd[i, c] + 0.5 * h * d2[i, c]
-        accel_partials(qs, qds, tau, b, 0.0, a3, aq, aqd, G, L, col)
+        accel_partials(qs, qds, tau, b, 0.0, a3, aq, aqd, G, L, col, p)
         chain(d3, aq, aqd, G, dqs, dqds)
         for i in range(N):
             sq[i] += 2.0 * qds[i]
@@ -162,7 +164,7 @@ def step_partials(q, qd, tau, b, dt, substeps, method, P, w, m, v):
                 dsqd[i, c] += 2.0 * d3[i, c]
                 dqs[i, c] = Pq[i, c] + h * dqds[i, c]
                 dqds[i, c] = Pqd[i, c] + h * d3[i, c]
-        accel_partials(qs, qds, tau, b, 0.0, a4, aq, aqd, G, L, col)
+        accel_partials(qs, qds, tau, b, 0.0, a4, aq, aqd, G, L, col, p)
         chain(d4, aq, aqd, G, dqs, dqds)
         for i in range(N):
             q[i] += h / 6.0 * (sq[i] + qds[i])
@@ -171,6 +173,11 @@ def step_partials(q, qd, tau, b, dt, substeps, method, P, w, m, v):
                 Pq[i, c] += h / 6.0 * (dsq[i, c] + dqds[i, c])
                 Pqd[i, c] += h / 6.0 * (dsqd[i, c] + d4[i, c])
 
+
+#: states a thread takes at a time in the batch kernels (their ``prange`` over chunks)
+CHUNK = 32
+
+# -- a baked model's entry points --
 
 _ONE = "void(float64[::1], float64[::1], float64[::1], float64[:, ::1], float64[:, ::1], float64[:, ::1])"
 _MANY = "void(float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[:, :, ::1], float64[:, :, ::1], " \
@@ -182,10 +189,6 @@ def inverse_dynamics_derivatives_1(q, qd, qdd, dq, dqd, M):
     """``dtau/dq``, ``dtau/dqd`` and ``M = dtau/dqdd`` of ``tau = M(q) qdd + c(q, qd) + g(q)`` (ch 8, eq 8.1)."""
     id_partials(q, qd, qdd, dq, dqd)
     mass_matrix_into(q, M, np.empty(N))
-
-
-#: states a thread takes at a time in the batch kernels (their ``prange`` over chunks)
-CHUNK = 32
 
 
 @kernel(_MANY, parallel=True)
@@ -273,4 +276,98 @@ def rollout(x0, U, U_ref, k, K, X_ref, alpha, lo, hi, limited, b, dt, substeps, 
                 for i in range(2 * N):
                     X[r, i] = np.nan
             return False
+    return True
+
+
+# -- a parametric model's entry points --
+# The same derivatives of a chain with the inertial parameters ``params`` an argument (after the state; a batch:
+# ``(B, 10 N)`` or ``(1, 10 N)``): the generated ``id_partials`` and the parametric module's ``bias_1`` read them.
+# Each returns whether ``params`` is all finite (``False``: nothing computed), as the parametric module's kernels.
+
+_ONE_P = "boolean(float64[::1], float64[::1], float64[::1], float64[::1], float64[:, ::1], float64[:, ::1], " \
+    "float64[:, ::1])"  # fmt: skip
+_MANY_P = "boolean(float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[:, :, ::1], " \
+    "float64[:, :, ::1], float64[:, :, ::1])"  # fmt: skip
+
+
+@kernel(_ONE_P)
+def inverse_dynamics_derivatives_p_1(q, qd, qdd, params, dq, dqd, M):
+    """:func:`inverse_dynamics_derivatives_1` of the chain with the inertial parameters ``params``."""
+    if not all_finite(params):
+        return False
+    id_partials(q, qd, qdd, dq, dqd, params)
+    mass_matrix_into(q, M, np.empty(N), params)
+    return True
+
+
+@kernel(_MANY_P, parallel=True)
+def inverse_dynamics_derivatives_p_b(q, qd, qdd, params, dq, dqd, M):
+    if not all_finite(params):
+        return False
+    B = q.shape[0]
+    one = params.shape[0] == 1
+    for c in prange((B + CHUNK - 1) // CHUNK):
+        hw = np.empty(N)
+        for b in range(c * CHUNK, min(B, (c + 1) * CHUNK)):
+            p = params[0 if one else b]
+            id_partials(q[b], qd[b], qdd[b], dq[b], dqd[b], p)
+            mass_matrix_into(q[b], M[b], hw, p)
+    return True
+
+
+@kernel(_ONE_P)
+def forward_dynamics_derivatives_p_1(q, qd, tau, params, dq, dqd, Minv):
+    """:func:`forward_dynamics_derivatives_1` of the chain with the inertial parameters ``params``."""
+    if not all_finite(params):
+        return False
+    accel_partials(q, qd, tau, np.zeros(N), 0.0, np.empty(N), dq, dqd, Minv, np.empty((N, N)), np.empty(N), params)
+    return True
+
+
+@kernel(_MANY_P, parallel=True)
+def forward_dynamics_derivatives_p_b(q, qd, tau, params, dq, dqd, Minv):
+    if not all_finite(params):
+        return False
+    B = q.shape[0]
+    one = params.shape[0] == 1
+    for c in prange((B + CHUNK - 1) // CHUNK):
+        L = np.empty((N, N))
+        col = np.empty(N)
+        a = np.empty(N)
+        b0 = np.zeros(N)
+        for b in range(c * CHUNK, min(B, (c + 1) * CHUNK)):
+            p = params[0 if one else b]
+            accel_partials(q[b], qd[b], tau[b], b0, 0.0, a, dq[b], dqd[b], Minv[b], L, col, p)
+    return True
+
+
+@kernel(
+    "boolean(float64[::1], float64[::1], float64[::1], float64[::1], float64[::1], float64, int64, int64, "
+    "float64[:, ::1])"
+)
+def step_derivatives_p_1(q, qd, tau, b, params, dt, substeps, method, P):
+    """:func:`step_derivatives_1` of the chain with the inertial parameters ``params``."""
+    if not all_finite(params):
+        return False
+    step_partials(q, qd, tau, b, dt, substeps, method, P, np.empty((8, N, 3 * N)), np.empty((4, N, N)),
+                  np.empty((9, N)), params)  # fmt: skip
+    return True
+
+
+@kernel(
+    "boolean(float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[::1], float64[:, ::1], float64, int64, int64, "
+    "float64[:, :, ::1])",
+    parallel=True,
+)
+def step_derivatives_p_b(q, qd, tau, b, params, dt, substeps, method, P):
+    if not all_finite(params):
+        return False
+    B = q.shape[0]
+    one = params.shape[0] == 1
+    for c in prange((B + CHUNK - 1) // CHUNK):
+        w = np.empty((8, N, 3 * N))
+        m = np.empty((4, N, N))
+        v = np.empty((9, N))
+        for i in range(c * CHUNK, min(B, (c + 1) * CHUNK)):
+            step_partials(q[i], qd[i], tau[i], b, dt, substeps, method, P[i], w, m, v, params[0 if one else i])
     return True

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..rigid_motions import matrix_log3, so3_to_vec
 
-__all__ = ["ILQRResult", "PoseCost", "ilqr"]
+__all__ = ["ILQRResult", "PoseCost", "StateCost", "ilqr"]
 
 
 def _rotation_error(R_err):
@@ -115,6 +115,70 @@ class PoseCost:
         return l, lx, lxx
 
 
+class StateCost:
+    """Reaching the state ``goal`` ``(2n,)``: running ``1/2 dt ((x - goal)^T Q (x - goal) + r |u|^2)``, final
+    ``1/2 (x - goal)^T Q_final (x - goal)``; ``Q``, ``Q_final`` the diagonals ``(2n,)``, ``r > 0``. The angles of the
+    joints ``wrap`` (booleans ``(n,)``; default none) are compared the short way round, ``x - goal`` wrapped into
+    ``[-pi, pi)``: a swing-up to upright from either side. ``speed_limits`` ``(n,)`` (default none) adds ``1/2 dt
+    w_limit sum_j max(0, |qd_j| - limit_j)^2``, a soft bound that keeps the plan within an environment's speed
+    limiter. Exact gradients, Gauss-Newton Hessians."""
+
+    def __init__(self, goal, Q, r, Q_final, wrap=None, speed_limits=None, w_limit: float = 1e3):
+        self.goal = np.asarray(goal, dtype=float)
+        k = self.goal.shape[0]
+        if self.goal.shape != (k,) or k % 2 or not np.all(np.isfinite(self.goal)):
+            raise ValueError(f"goal must be a finite state (q, qd) of shape (2n,); got shape {self.goal.shape}")
+        self._n = n = k // 2
+        self.Q, self.Q_final = (np.diag(self._weights(name, w, k)) for name, w in (("Q", Q), ("Q_final", Q_final)))
+        if not (np.isfinite(r) and r > 0):
+            raise ValueError(f"r must be a positive number (the torque Hessian); got {r!r}")
+        self.r = float(r)
+        self.wrap = np.zeros(n, dtype=bool) if wrap is None else np.asarray(wrap, dtype=bool)
+        if self.wrap.shape != (n,):
+            raise ValueError(f"wrap must be {n} booleans; got shape {self.wrap.shape}")
+        self.speed_limits = None
+        if speed_limits is not None:
+            self.speed_limits = np.asarray(speed_limits, dtype=float)
+            if self.speed_limits.shape != (n,) or not np.all(self.speed_limits > 0):
+                raise ValueError(f"speed_limits must be {n} positive numbers; got {speed_limits!r}")
+        if not (np.isfinite(w_limit) and w_limit >= 0):
+            raise ValueError(f"w_limit must be a non-negative number; got {w_limit!r}")
+        self.w_limit = float(w_limit)
+
+    @staticmethod
+    def _weights(name, w, k):
+        w = np.broadcast_to(np.asarray(w, dtype=float), (k,)) if np.ndim(w) == 0 else np.asarray(w, dtype=float)
+        if w.shape != (k,) or not np.all(np.isfinite(w) & (w >= 0)):
+            raise ValueError(f"{name} must be {k} non-negative weights (the diagonal); got {w!r}")
+        return w
+
+    def error(self, X):
+        """``X - goal`` (any leading shape), the wrapping joints' angles wrapped into ``[-pi, pi)``."""
+        d = np.array(X, dtype=float) - self.goal
+        q = d[..., : self._n]
+        q[..., self.wrap] = np.mod(q[..., self.wrap] + np.pi, 2 * np.pi) - np.pi
+        return d
+
+    def running(self, X, U, dt):
+        n = self._n
+        d = self.error(X)
+        l = 0.5 * dt * (np.einsum("ni,ij,nj->n", d, self.Q, d) + self.r * np.sum(U * U, axis=1))
+        lx, lxx = dt * d @ self.Q, dt * self.Q
+        if self.speed_limits is not None:
+            qd = X[:, n:]
+            over = np.maximum(np.abs(qd) - self.speed_limits, 0.0)
+            l = l + 0.5 * dt * self.w_limit * np.sum(over * over, axis=1)
+            lx = lx.copy()
+            lx[:, n:] += dt * self.w_limit * over * np.sign(qd)
+            lxx = np.repeat(lxx[None], X.shape[0], axis=0)
+            lxx[:, np.arange(n, 2 * n), np.arange(n, 2 * n)] += dt * self.w_limit * (over > 0)
+        return l, lx, dt * self.r * U, lxx, dt * self.r * np.eye(n)
+
+    def final(self, x):
+        d = self.error(x)
+        return 0.5 * d @ self.Q_final @ d, self.Q_final @ d, self.Q_final
+
+
 @dataclass
 class ILQRResult:
     """What :func:`ilqr` found: the trajectory ``q``, ``qd`` ``(N + 1, n)``, the torques ``tau`` ``(N, n)``, the
@@ -136,8 +200,8 @@ def ilqr(model, q0, qd0, cost, horizon: int, dt: float, *, tau_init=None, tau_li
          method: str = "euler", damping=None, iterations: int = 200, tolerance: float = 1e-7,
          progress=None) -> ILQRResult:  # fmt: skip
     """Optimise ``horizon`` torques from ``(q0, qd0)`` for ``cost`` (:class:`PoseCost` or an object with its
-    ``running(X, U, dt)`` and ``final(x)``) through ``model.step(..., dt, substeps, method, damping)``, within
-    ``|tau| <= tau_limits`` (``None``: no limits). ``tau_init`` ``(horizon, n)`` (default: the gravity torque at
+    ``running(X, U, dt)`` and ``final(x)``; :class:`StateCost`) through ``model.step(..., dt, substeps, method, damping)``, within
+    ``|tau| <= tau_limits`` (``None``: no limits; a limit 0 is a passive joint, whose torque stays 0). ``tau_init`` ``(horizon, n)`` (default: the gravity torque at
     ``q0`` at every step). Stops when an iteration's expected reduction is below ``tolerance`` times the cost, or
     after ``iterations``; ``progress(iteration, cost, mu)`` after each iteration."""
     t0 = time.perf_counter()
@@ -160,8 +224,8 @@ def ilqr(model, q0, qd0, cost, horizon: int, dt: float, *, tau_init=None, tau_li
     hi = np.full(n, np.inf)  # no limits: the bounds at infinity, which the kernels then skip
     if limited:
         hi = np.broadcast_to(np.asarray(tau_limits, dtype=float), (n,)).copy()
-        if not np.all(hi > 0):
-            raise ValueError(f"tau_limits must be positive; got {tau_limits!r}")
+        if not (np.all(hi >= 0) and np.any(hi > 0)):
+            raise ValueError(f"tau_limits must be non-negative (0: a passive joint), not all 0; got {tau_limits!r}")
         U = np.clip(U, -hi, hi)
     lo = -hi
     from ._riccati import backward  # numba: compiled on first use, then cached

@@ -36,7 +36,7 @@ def _rod(mass, length, radius=0.02):
     return spatial_inertia([ixx, iyy, iyy], mass)
 
 
-def _planar(name, lengths, masses, point_mass, tau_limits, gravity, damping):
+def _planar(name, lengths, masses, point_mass, tau_limits, gravity, damping, qd_limits=None):
     n = len(lengths)
     symbolic = is_symbolic(lengths)
     x = np.concatenate([[0], np.cumsum(np.array(lengths, dtype=object))]) if symbolic else \
@@ -60,7 +60,7 @@ def _planar(name, lengths, masses, point_mass, tau_limits, gravity, damping):
         Glist=Glist,
         gravity=gravity,
         q_limits=np.tile([-math.pi, math.pi], (n, 1)),
-        qd_limits=np.full(n, 4 * math.pi),
+        qd_limits=np.full(n, 4 * math.pi) if qd_limits is None else qd_limits,
         tau_limits=tau_limits,
         damping=damping,
         planar=True,
@@ -86,6 +86,7 @@ def planar_2r(
     tau_limits=(40.0, 20.0),
     gravity=(0.0, -9.81, 0.0),
     damping=0.05,
+    qd_limits=None,
 ) -> Robot:
     """A planar 2R arm in the xy-plane, joints about z; by default in a vertical plane, gravity along -y.
 
@@ -96,10 +97,11 @@ def planar_2r(
     ``planar_2r(L1=L1, L2=L2, m1=m1, m2=m2, point_mass=True, gravity=(0, -g, 0))``).
     ``gravity=(0, 0, -9.81)`` lays the arm on a table (gravity along the joint axes
     does no work), like MuJoCo's Reacher. The default torque limits hold either
-    arm at any angle with a margin; ``damping`` is the joints' viscous friction (N m s/rad).
+    arm at any angle with a margin; ``damping`` is the joints' viscous friction (N m s/rad); ``qd_limits`` the
+    joints' speed limits (rad/s; default 4 pi each).
     """
     name = _planar_name("planar_2r", point_mass, gravity)
-    return _planar(name, [L1, L2], [m1, m2], point_mass, tau_limits, gravity, damping)
+    return _planar(name, [L1, L2], [m1, m2], point_mass, tau_limits, gravity, damping, qd_limits)
 
 
 def planar_3r(

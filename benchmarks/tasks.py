@@ -1,0 +1,75 @@
+"""The tasks of issue 23 (full-pose reaching): each env's 1024-arm native vector env beside MuJoCo's Reacher-v5 in
+the same run, its model-based baseline on 100 seeded episodes, and the PPO runs of the training table found on this
+machine (``runs/<env>-ppo-s<S>``: success on the same episodes, time to 90 % or to the best reached).
+
+    python -m benchmarks.tasks
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from mr_gym.envs import baselines
+
+from .derivatives import trained_ppo
+from .rates import single_steps_per_s, vector_rate
+from .results import ROOT
+from .timing import table
+
+#: the new ids, each with its PPO targets (success, minutes) from the issue
+TASKS = {"mr/PoseReachUR5-v0": (0.90, 15), "mr/PoseReachPanda-v0": (0.85, 30), "mr/GoalPoseReachUR5-v0": (None, None)}
+
+
+def _curve_best(env_id: str) -> list[dict]:
+    """Each PPO run's learning curve summary: the first point at its target (or the best point), its seconds."""
+    stem = env_id.removeprefix("mr/").removesuffix("-v0").lower()
+    target = TASKS[env_id][0] or 0.9
+    out = []
+    for run in sorted((ROOT / "runs").glob(f"{stem}-ppo-s*")):
+        if not (run / "curve.json").exists():
+            continue
+        curve = json.loads((run / "curve.json").read_text())
+        hit = next((p for p in curve if p["success_rate"] >= target), None)
+        best = max(curve, key=lambda p: p["success_rate"])
+        out.append({"run": run.name, "reached": hit is not None, "point": hit or best})
+    return out
+
+
+def run(episodes: int = 100, num_envs: int = 1024) -> tuple[str, dict]:
+    """The tasks table and the measured numbers."""
+    ref = single_steps_per_s("Reacher-v5")
+    rows = [["MuJoCo Reacher-v5, `gymnasium.make`", f"{ref:,.0f} steps/s", "-", "1.0", "reference"]]
+    res: dict = {"reacher_v5": ref}
+    for env_id in TASKS:
+        rate = vector_rate(env_id, num_envs, "auto")[0]
+        base = baselines.evaluate(env_id, baselines.baseline_for, episodes=episodes)
+        ppo = trained_ppo(env_id, episodes) if TASKS[env_id][0] else []
+        curves = _curve_best(env_id) if TASKS[env_id][0] else []
+        res[env_id] = {"steps_per_s": rate, "ratio": rate / ref, "baseline": base, "ppo": ppo, "curves": curves}
+        rows.append([f"`{env_id}`, native vector env, {num_envs} arms", f"{rate:,.0f} steps/s", "-",
+                     f"{rate / ref:.0f}", ">= 30"])  # fmt: skip
+        rows.append([f"`{env_id}`, model-based baseline (`baselines.PoseReacher`), {episodes} seeded episodes", f"{100 * base['success_rate']:.0f} %",
+                     f"final error {base['final_error']:.1e} m", "-", "-"])  # fmt: skip
+        if ppo:
+            want, minutes = TASKS[env_id]
+            reach = [c for c in curves if c["reached"]]
+            when = (f"{want:.0%} after {np.mean([c['point']['seconds'] for c in reach]) / 60:.1f} min"
+                    if reach else f"best {max(c['point']['success_rate'] for c in curves):.0%} at "
+                    f"{curves[0]['point']['seconds'] / 60:.1f} min")  # fmt: skip
+            rows.append([f"`{env_id}`, PPO on 256 arms ({len(ppo)} seed{'s' * (len(ppo) > 1)}), the same episodes",
+                         f"{100 * np.mean([p['success_rate'] for p in ppo]):.0f} %", when, "-",
+                         f">= {want:.0%} within {minutes} min"])  # fmt: skip
+    text = (
+        "The tasks of issue 23 (full-pose reaching: 2 cm and 0.1 rad): each native vector env of 1024 arms (random "
+        "actions, the mean over 1.5 s) beside Reacher-v5 in the same run, its model-based baseline, and the PPO runs "
+        "of the training table found on this machine, evaluated on the same seeded episodes (the learning curve's "
+        "time: training seconds, evaluations not counted).\n\n"
+        + table(["what", "measured", "beside", "ratio to Reacher-v5", "target"], rows)
+    )
+    return text, res
+
+
+if __name__ == "__main__":
+    print(run()[0])

@@ -1,0 +1,170 @@
+"""Underactuated arms and their swing-up (``mr/AcrobotSwingUp-v0``, ``mr/PendubotSwingUp-v0``): the ``actuated``
+mask (a passive joint's torque is exactly 0: the env's step against the compiled model's with that torque), its
+checks, the task's observation, reward and 2 s hold against their definitions, the swing-up controller's parts
+(energy pumping raises the energy, the iLQR plan keeps the passive torque 0, the LQR holds the Pendubot upright)
+and :class:`~mr_gym.symbolic.control.StateCost`'s gradients against finite differences.
+
+The env checkers, determinism, pickling, the vector env equal to single envs in every autoreset mode, rendering and
+the action and option fuzzing run on these ids with every other env's (``tests/test_envs.py``,
+``tests/test_reliability.py``)."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mr_gym  # noqa: F401 - registers the ids
+from mr_gym.envs import baselines
+from mr_gym.envs.physics import ArmPhysics
+from mr_gym.registry import SWING_LIMITS
+from mr_gym.symbolic.control import StateCost, ilqr
+
+
+@pytest.mark.parametrize(("env_id", "actuated"), [("mr/AcrobotSwingUp-v0", 1), ("mr/PendubotSwingUp-v0", 0)])
+def test_the_passive_joint_gets_no_torque(env_id, actuated):
+    """One action for the motor; the env's step is the compiled model's step (the same integrator, substeps and
+    damping) under ``tau = (a tau_limit)`` on the actuated joint and exactly 0 on the other."""
+    env = gym.make(env_id)
+    assert env.action_space.shape == (1,)
+    env.reset(seed=0)
+    t = env.unwrapped.task.physics
+    q, qd = t.q[0].copy(), t.qd[0].copy()
+    tau = np.zeros(2)
+    tau[actuated] = 0.7 * SWING_LIMITS[actuated]
+    env.step(np.array([0.7], np.float32))
+    q1, qd1 = t.model.step(q, qd, tau, t.dt, t.substeps, t.sim.integrator, damping=t.sim.damping)
+    np.testing.assert_allclose(t.q[0], q1, atol=1e-12)
+    np.testing.assert_allclose(t.qd[0], qd1, atol=1e-12)
+    np.testing.assert_array_equal(t.a[0, 1 - actuated], 0.0)
+    with pytest.raises(ValueError, match=r"action must have shape \(1,\)"):
+        env.step(np.zeros(2, np.float32))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"actuated": (False, False)}, "at least one True"),
+        ({"actuated": (1, 0)}, "booleans"),
+        ({"actuated": (True,)}, "2 booleans"),
+        ({"actuated": (True, False), "control": "velocity"}, "passive joint"),
+        ({"actuated": (True, False), "gravity_compensation": True}, "passive joint"),
+    ],
+)
+def test_the_actuated_mask_is_checked(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ArmPhysics(1, "planar_2r", **kwargs)
+
+
+def test_the_swing_up_needs_a_planar_arm_in_a_vertical_plane():
+    with pytest.raises(ValueError, match="vertical plane"):
+        gym.make("mr/PendubotSwingUp-v0", robot_kwargs={"gravity": (0, 0, -9.81), "tau_limits": SWING_LIMITS})
+
+
+def test_the_observation_reward_and_hold_are_their_definitions():
+    """Started exactly upright at rest (an equilibrium, held by zero torque for a while), ``held`` counts the steps'
+    time and success comes at 2 s; the tip, the height reward and the bonus are as documented; a reset starts the
+    count again."""
+    env = gym.make("mr/PendubotSwingUp-v0")
+    task = env.unwrapped.task
+    t = task.physics
+    obs, info = env.reset(seed=0, options={"q": task.upright})
+    assert info["held"] == 0.0 and not info["is_success"]
+    L = task.layout
+    np.testing.assert_allclose(obs[L["tip"]], [0.0, 1.0], atol=1e-6)  # the tip at the arm's length, straight up
+    for k in range(1, 101):
+        obs, r, *_, info = env.step(np.zeros(1, np.float32))
+        assert info["held"] == pytest.approx(k * t.dt)
+        assert info["is_success"] == (k >= 100)
+    T = t.model.fk(t.q[0])
+    assert r == pytest.approx(T[1, 3] / 2.0 + 1.0, abs=1e-9)  # height 1 plus the bonus, no control cost
+    np.testing.assert_allclose(obs[L["cos_q"]], np.cos(t.q[0]), atol=1e-6)
+    obs, info = env.reset(seed=1)
+    assert info["held"] == 0.0 and info["upright_error"] > 2.5  # hanging
+    obs, r, *_, info = env.step(np.ones(1, np.float32))
+    assert r == pytest.approx(info["reward_height"] - task.ctrl_cost, abs=1e-9) and info["reward_upright"] == 0.0
+
+
+def test_energy_pumping_raises_the_energy_toward_the_top():
+    """The pumping law ``sat(k (E_up - E) qd_a)`` makes the energy's rate ``tau_a qd_a`` non-negative below ``E_up``:
+    rolled out from hanging, the energy rises, and with a strong gain (saturated: bang-bang) it climbs most of the way
+    to the upright's."""
+    env = gym.make("mr/PendubotSwingUp-v0")
+    pol = baselines.SwingUpController(env)
+    env.reset(seed=0)
+    t = env.unwrapped.task.physics
+    for k_energy, share in ((pol.k_energy, 0.15), (1.0, 0.75)):
+        pol.k_energy = k_energy
+        q, qd = t.q[0].copy(), t.qd[0].copy()
+        U = pol.energy_pumping(q, qd)
+        assert np.all(U[:, 1] == 0.0) and np.all(np.abs(U[:, 0]) <= SWING_LIMITS[0])
+        E = []
+        for u in U:
+            E.append(float(t.model.kinetic_energy(q, qd) + t.model.potential_energy(q)))
+            q, qd = t.model.step(q, qd, u, t.dt, t.substeps, t.sim.integrator, damping=t.sim.damping)
+        E = np.array(E)
+        quarter = len(E) // 4
+        assert E[-quarter:].mean() > E[:quarter].mean()  # rising (the integrator's own energy error oscillates)
+        assert E.max() > E[0] + share * (pol.E_up - E[0])
+
+
+def test_the_plan_keeps_the_passive_torque_zero_and_the_lqr_holds_the_pendubot():
+    env = gym.make("mr/PendubotSwingUp-v0")
+    pol = baselines.SwingUpController(env)
+    env.reset(seed=0)
+    pol()
+    np.testing.assert_array_equal(pol.plan.tau[:, 1], 0.0)
+    assert np.abs(pol.plan.tau[:, 0]).max() <= SWING_LIMITS[0] + 1e-12
+    task = env.unwrapped.task
+    env.reset(seed=0, options={"q": task.upright + np.array([0.1, -0.1])})
+    pol._k = pol.horizon  # past the plan: the LQR alone
+    pol._t = task.physics.t[0]
+    for _ in range(200):
+        *_, info = env.step(pol())
+    assert info["upright_error"] < 1e-3
+
+
+def test_the_pendubot_baseline_swings_up():
+    res = baselines.evaluate("mr/PendubotSwingUp-v0", baselines.baseline_for, episodes=5)
+    assert res["success_rate"] == 1.0, res
+
+
+def test_state_cost_gradients_are_its_finite_differences():
+    """``running`` and ``final``: the gradients against central differences of ``l`` (the speed bound's quadratic
+    penalty active at some knots), and the angles of wrapping joints compared the short way round."""
+    rng = np.random.default_rng(0)
+    goal = np.array([np.pi / 2, 0.0, 0.0, 0.0])
+    cost = StateCost(goal, [1.0, 2.0, 0.3, 0.4], 0.01, [100.0, 100.0, 10.0, 10.0], wrap=[True, True],
+                     speed_limits=[3.0, 3.0])  # fmt: skip
+    X = np.column_stack([rng.uniform(-3, 3, (6, 2)), rng.uniform(-5, 5, (6, 2))])
+    U = rng.normal(size=(6, 2))
+    _, lx, lu, _, _ = cost.running(X, U, 0.02)
+    h = 1e-6
+    for i in range(4):
+        e = np.zeros(4)
+        e[i] = h
+        fd = (cost.running(X + e, U, 0.02)[0] - cost.running(X - e, U, 0.02)[0]) / (2 * h)
+        np.testing.assert_allclose(lx[:, i], fd, atol=1e-6)
+    np.testing.assert_allclose(lu, 0.02 * 0.01 * U)
+    x = np.array([np.pi / 2 + 2 * np.pi - 0.1, 0.2, 1.0, -1.0])  # a full turn away: 0.1 rad off, not 2 pi
+    np.testing.assert_allclose(cost.error(x)[:2], [-0.1, 0.2], atol=1e-12)
+    lf, _, _ = cost.final(x)
+    assert lf == pytest.approx(0.5 * (100 * 0.01 + 100 * 0.04 + 10 + 10))
+    with pytest.raises(ValueError, match="speed_limits must be 2 positive numbers"):
+        StateCost(goal, 1.0, 0.01, 1.0, speed_limits=[1.0, 0.0])
+    with pytest.raises(ValueError, match="r must be a positive number"):
+        StateCost(goal, 1.0, 0.0, 1.0)
+
+
+def test_ilqr_with_a_passive_joint_swings_the_pendubot_up():
+    """The box limit 0 on the passive joint: its torque stays 0, and the plan ends near upright."""
+    env = gym.make("mr/PendubotSwingUp-v0")
+    task = env.unwrapped.task
+    t = task.physics
+    env.reset(seed=2)
+    pol = baselines.SwingUpController(env)
+    res = ilqr(t.model, t.q[0], t.qd[0], pol.cost, 250, t.dt, tau_init=pol.energy_pumping(t.q[0], t.qd[0]),
+               tau_limits=[SWING_LIMITS[0], 0.0], substeps=t.substeps, damping=t.sim.damping)  # fmt: skip
+    np.testing.assert_array_equal(res.tau[:, 1], 0.0)
+    assert np.abs(pol.cost.error(np.concatenate([res.q[-1], res.qd[-1]]))[:2]).max() < 0.1
+    assert all(b <= a for a, b in zip(res.costs, res.costs[1:]))
