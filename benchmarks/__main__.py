@@ -183,7 +183,7 @@ def main(argv=None):
         blocks["robustness"],
         "## Derivatives and trajectory optimisation (`python -m benchmarks.derivatives`)",
         blocks["derivatives"],
-        "## Tasks: full-pose reaching (`python -m benchmarks.tasks`)",
+        "## Tasks: full-pose reaching and swing-up (`python -m benchmarks.tasks`)",
         blocks["tasks"],
         "## Targets",
         blocks["targets"],

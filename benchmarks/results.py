@@ -205,11 +205,12 @@ def task_targets(tasks: dict) -> list:
             continue
         name = env_id.removeprefix("mr/").removesuffix("-v0")
         rows.append((f"{name} vector env, 1024 arms, vs Reacher-v5", ">= 30x", t["ratio"], "{:.0f}x"))
-        rows.append(
-            (f"{name} model-based baseline success", ">= 100 %", 100 * t["baseline"]["success_rate"], "{:.0f} %")
-        )
+        swing = "SwingUp" in name
+        rows.append((f"{name} model-based baseline success", ">= 95 %" if swing else ">= 100 %",
+                     100 * t["baseline"]["success_rate"], "{:.0f} %"))  # fmt: skip
         if t["ppo"]:
-            rows.append((f"{name} PPO success (256 arms)", {"PoseReachUR5": ">= 90 %"}.get(name, ">= 85 %"),
+            want = ">= 80 %" if swing else {"PoseReachUR5": ">= 90 %"}.get(name, ">= 85 %")
+            rows.append((f"{name} PPO success (256 arms)", want,
                          100 * float(np.mean([p["success_rate"] for p in t["ppo"]])), "{:.0f} %"))  # fmt: skip
     return rows
 

@@ -18,8 +18,14 @@ from .rates import single_steps_per_s, vector_rate
 from .results import ROOT
 from .timing import table
 
-#: the new ids, each with its PPO targets (success, minutes) from the issue
-TASKS = {"mr/PoseReachUR5-v0": (0.90, 15), "mr/PoseReachPanda-v0": (0.85, 30), "mr/GoalPoseReachUR5-v0": (None, None)}
+#: the new ids, each with its PPO targets (success, minutes; None: not trained here), its baseline and its target
+TASKS = {
+    "mr/PoseReachUR5-v0": (0.90, 15, "PoseReacher", 1.0),
+    "mr/PoseReachPanda-v0": (0.85, 30, "PoseReacher", 1.0),
+    "mr/GoalPoseReachUR5-v0": (None, None, "PoseReacher", 1.0),
+    "mr/PendubotSwingUp-v0": (0.80, 15, "SwingUpController", 0.95),
+    "mr/AcrobotSwingUp-v0": (0.80, 15, "SwingUpController", 0.95),
+}
 
 
 def _curve_best(env_id: str) -> list[dict]:
@@ -50,10 +56,12 @@ def run(episodes: int = 100, num_envs: int = 1024) -> tuple[str, dict]:
         res[env_id] = {"steps_per_s": rate, "ratio": rate / ref, "baseline": base, "ppo": ppo, "curves": curves}
         rows.append([f"`{env_id}`, native vector env, {num_envs} arms", f"{rate:,.0f} steps/s", "-",
                      f"{rate / ref:.0f}", ">= 30"])  # fmt: skip
-        rows.append([f"`{env_id}`, model-based baseline (`baselines.PoseReacher`), {episodes} seeded episodes", f"{100 * base['success_rate']:.0f} %",
-                     f"final error {base['final_error']:.1e} m", "-", "-"])  # fmt: skip
+        want, minutes, controller, base_target = TASKS[env_id]
+        unit = "rad" if "SwingUp" in env_id else "m"
+        rows.append([f"`{env_id}`, model-based baseline (`baselines.{controller}`), {episodes} seeded episodes",
+                     f"{100 * base['success_rate']:.0f} %", f"final error {base['final_error']:.1e} {unit}", "-",
+                     f">= {base_target:.0%}"])  # fmt: skip
         if ppo:
-            want, minutes = TASKS[env_id]
             reach = [c for c in curves if c["reached"]]
             when = (f"{want:.0%} after {np.mean([c['point']['seconds'] for c in reach]) / 60:.1f} min"
                     if reach else f"best {max(c['point']['success_rate'] for c in curves):.0%} at "
@@ -62,7 +70,8 @@ def run(episodes: int = 100, num_envs: int = 1024) -> tuple[str, dict]:
                          f"{100 * np.mean([p['success_rate'] for p in ppo]):.0f} %", when, "-",
                          f">= {want:.0%} within {minutes} min"])  # fmt: skip
     text = (
-        "The tasks of issue 23 (full-pose reaching: 2 cm and 0.1 rad): each native vector env of 1024 arms (random "
+        "The tasks of issue 23 (full-pose reaching: 2 cm and 0.1 rad; the swing-up of an underactuated 2R: upright for "
+        "2 s): each native vector env of 1024 arms (random "
         "actions, the mean over 1.5 s) beside Reacher-v5 in the same run, its model-based baseline, and the PPO runs "
         "of the training table found on this machine, evaluated on the same seeded episodes (the learning curve's "
         "time: training seconds, evaluations not counted).\n\n"

@@ -1,5 +1,6 @@
 """The robot-independent numba kernels of the tasks: the quintic time scaling, the tracking task's
-observations and rewards, and the observation noise of randomized arms (the kernels that call a robot's model
+observations and rewards, the full-pose goal reward (the angle between 6D rotations), and the observation noise of
+randomized arms (the kernels that call a robot's model
 are in :mod:`mr_gym.envs.fused` and :mod:`mr_gym.envs.fused_random`)."""
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from numba import njit
 from mr_gym.symbolic.jit.angles import wrap_angle
 from mr_gym.symbolic.jit.pcg64 import pcg64_double, pcg64_seed
 
-__all__ = ["add_noise", "fill_normal", "quintic", "restart_noise", "track"]
+__all__ = ["add_noise", "fill_normal", "pose_goal_rewards", "quintic", "restart_noise", "rotation_angles_6d", "track"]
 
 
 @njit(cache=True, nogil=True)
@@ -141,3 +142,56 @@ def add_noise(obs, noise, low, high):
     for b in range(obs.shape[0]):
         for k in range(obs.shape[1]):
             obs[b, k] = min(high[k], max(low[k], obs[b, k] + noise[b, k]))
+
+
+@njit(cache=True, nogil=True)
+def _unit_columns(x, R):
+    """``R`` (3, 3): the rotation of the 6D representation ``x`` (6,) by Gram-Schmidt (first column normalised, the
+    second made orthogonal to it and normalised, the third their cross product)."""
+    n0 = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+    for i in range(3):
+        R[i, 0] = x[i] / n0
+    d = R[0, 0] * x[3] + R[1, 0] * x[4] + R[2, 0] * x[5]
+    for i in range(3):
+        R[i, 1] = x[3 + i] - d * R[i, 0]
+    n1 = math.sqrt(R[0, 1] * R[0, 1] + R[1, 1] * R[1, 1] + R[2, 1] * R[2, 1])
+    for i in range(3):
+        R[i, 1] /= n1
+    R[0, 2] = R[1, 0] * R[2, 1] - R[2, 0] * R[1, 1]
+    R[1, 2] = R[2, 0] * R[0, 1] - R[0, 0] * R[2, 1]
+    R[2, 2] = R[0, 0] * R[1, 1] - R[1, 0] * R[0, 1]
+
+
+@njit(cache=True, nogil=True)
+def rotation_angles_6d(x, y, out):
+    """``out[b]``: the angle (rad, in [0, pi]) of ``R_x^T R_y`` for the 6D representations ``x[b]``, ``y[b]``
+    ((B, 6) each): ``atan2(|w| / 2, (tr - 1) / 2)`` with ``w`` the skew part's vector (ch 3.2.3.3), accurate at 0
+    and at pi."""
+    Rx = np.empty((3, 3))
+    Ry = np.empty((3, 3))
+    for b in range(x.shape[0]):
+        _unit_columns(x[b], Rx)
+        _unit_columns(y[b], Ry)
+        E = np.zeros((3, 3))  # R_x^T R_y
+        for i in range(3):
+            for j in range(3):
+                for k in range(3):
+                    E[i, j] += Rx[k, i] * Ry[k, j]
+        c = 0.5 * (E[0, 0] + E[1, 1] + E[2, 2] - 1.0)
+        w0, w1, w2 = E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]
+        out[b] = math.atan2(0.5 * math.sqrt(w0 * w0 + w1 * w1 + w2 * w2), c)
+
+
+@njit(cache=True, nogil=True)
+def pose_goal_rewards(a, d, w_pos, w_rot, pos_threshold, rot_threshold, sparse, out):
+    """The full-pose goal reward of each row of ``a``, ``d`` ((B, 9): a position and a 6D rotation): sparse, ``-1``
+    unless within both thresholds, then ``0``; dense, ``-(w_pos distance + w_rot angle)``."""
+    angle = np.empty(a.shape[0])
+    rotation_angles_6d(a[:, 3:9], d[:, 3:9], angle)
+    for b in range(a.shape[0]):
+        e0, e1, e2 = a[b, 0] - d[b, 0], a[b, 1] - d[b, 1], a[b, 2] - d[b, 2]
+        dist = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+        if sparse:
+            out[b] = -1.0 if dist >= pos_threshold or angle[b] >= rot_threshold else 0.0
+        else:
+            out[b] = -(w_pos * dist + w_rot * angle[b])

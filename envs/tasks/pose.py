@@ -15,6 +15,7 @@ from gymnasium.vector import VectorEnv
 from mr_gym.symbolic.checks import check_number, check_vector
 
 from ..env import ArmEnv, ArmVectorEnv
+from ..kernels import pose_goal_rewards, rotation_angles_6d
 from .reach import GoalConditioned, GoalEnv, ReachTask
 from .sampling import sample_around_home
 
@@ -28,6 +29,14 @@ __all__ = [
     "rotation_angle_6d",
     "rotation_from_6d",
 ]
+
+
+def _rows(x, width: int, name: str) -> np.ndarray:
+    """``x`` as float64 C rows of ``width`` (any leading shape flattened); ``ValueError`` naming it otherwise."""
+    a = np.ascontiguousarray(x, dtype=np.float64)
+    if a.shape[-1:] != (width,):
+        raise ValueError(f"{name} must end in {width} numbers; got shape {a.shape}")
+    return a.reshape(-1, width)
 
 
 def rotation_from_6d(x) -> np.ndarray:
@@ -45,12 +54,12 @@ def rotation_from_6d(x) -> np.ndarray:
 def rotation_angle_6d(x, y) -> np.ndarray:
     """The angle (rad, in [0, pi]) of ``R_x^T R_y`` for rotations in 6D representation (:func:`rotation_from_6d`),
     over any leading batch shape: ``|log(R_x^T R_y)|`` (ch 3.2.3.3), from ``sin`` and ``cos`` of the angle
-    (``atan2``: accurate at 0 and at pi, where ``arccos`` of the trace is not)."""
-    Rx, Ry = rotation_from_6d(x), rotation_from_6d(y)
-    E = np.swapaxes(Rx, -1, -2) @ Ry
-    cos = 0.5 * (E[..., 0, 0] + E[..., 1, 1] + E[..., 2, 2] - 1.0)
-    w = np.stack([E[..., 2, 1] - E[..., 1, 2], E[..., 0, 2] - E[..., 2, 0], E[..., 1, 0] - E[..., 0, 1]], axis=-1)
-    return np.arctan2(0.5 * np.linalg.norm(w, axis=-1), cos)
+    (``atan2``: accurate at 0 and at pi, where ``arccos`` of the trace is not); compiled
+    (:func:`mr_gym.envs.kernels.rotation_angles_6d`)."""
+    X, Y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+    out = np.empty(X.shape[:-1])
+    rotation_angles_6d(_rows(X, 6, "x"), _rows(Y, 6, "y"), out.reshape(-1))
+    return out
 
 
 class PoseReachTask(ReachTask):
@@ -146,12 +155,12 @@ class GoalPoseReachTask(GoalConditioned, PoseReachTask):
     def compute_reward(self, achieved_goal, desired_goal, info=None):
         """Vectorised over any leading batch shape (SB3's ``HerReplayBuffer``): sparse ``-1`` until within both
         thresholds, then ``0``; dense ``-(distance_weight |p_a - p_d| + rotation_weight angle)``."""
-        a, d = np.asarray(achieved_goal, float), np.asarray(desired_goal, float)
-        dist = np.linalg.norm(a[..., :3] - d[..., :3], axis=-1)
-        angle = rotation_angle_6d(a[..., 3:9], d[..., 3:9])
-        if self.reward_type == "sparse":
-            return -((dist >= self.success_threshold) | (angle >= self.rotation_threshold)).astype(np.float64)
-        return -(self.distance_weight * dist + self.rotation_weight * angle)
+        A, D = np.broadcast_arrays(np.asarray(achieved_goal, dtype=float), np.asarray(desired_goal, dtype=float))
+        out = np.empty(A.shape[:-1])
+        pose_goal_rewards(_rows(A, 9, "achieved_goal"), _rows(D, 9, "desired_goal"), self.distance_weight,
+                          self.rotation_weight, self.success_threshold, self.rotation_threshold,
+                          self.reward_type == "sparse", out.reshape(-1))  # fmt: skip
+        return out[()] if out.ndim == 0 else out
 
     def compute(self):
         super().compute()
