@@ -115,14 +115,15 @@ def test_vector_env_equals_single_envs(env_id, mode):
     assert finals == (3 if mode is AutoresetMode.SAME_STEP else 0)  # every sub-env truncated at steps 12, 24, 36
 
 
-def test_vector_env_with_autoreset_disabled_resets_by_mask():
+@pytest.mark.parametrize("env_id", ["mr/Reach2R-v0", "mr/PoseReachUR5-v0", "mr/PendubotSwingUp-v0"])
+def test_vector_env_with_autoreset_disabled_resets_by_mask(env_id):
     n, T = 3, 5
-    native = gym.make_vec("mr/Reach2R-v0", num_envs=n, max_episode_steps=T, autoreset_mode="disabled")
-    sync = gym.vector.SyncVectorEnv([lambda: gym.make("mr/Reach2R-v0", max_episode_steps=T) for _ in range(n)],
+    native = gym.make_vec(env_id, num_envs=n, max_episode_steps=T, autoreset_mode="disabled")
+    sync = gym.vector.SyncVectorEnv([lambda: gym.make(env_id, max_episode_steps=T) for _ in range(n)],
                                     autoreset_mode=AutoresetMode.DISABLED)  # fmt: skip
     assert native.autoreset_mode is AutoresetMode.DISABLED
     np.testing.assert_allclose(native.reset(seed=3)[0], sync.reset(seed=3)[0], atol=1e-9)
-    act = np.full((n, 2), 0.4, np.float32)
+    act = np.full((n, native.single_action_space.shape[0]), 0.4, np.float32)
     for _ in range(T):
         s1, s2 = native.step(act), sync.step(act)
         _assert_steps_equal(s1, s2)

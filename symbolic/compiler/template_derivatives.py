@@ -18,6 +18,12 @@ Forward dynamics' derivatives follow from inverse dynamics' by the chain rule th
 the partials of ``ID`` taken at that ``qdd`` (Carpentier and Mansard, RSS 2018, eq 7; ``ID`` is linear in ``qdd``
 with the slope ``M``). One factorisation ``M = L L^T`` serves the ``2 N + N`` right-hand sides. The batch kernels
 run their states across numba's threads, :data:`CHUNK` at a time.
+
+The parametric model's derivatives (``part="parametric_derivatives"``, keyed by the kinematic chain) are the same
+helpers with the inertial parameters ``p`` passed through (``None`` for a baked model) and the entry points below
+``# -- a parametric model's entry points --`` instead of the baked ones (the generator takes one set or the
+other): they import ``bias_1`` and ``all_finite`` from the parametric module, and their generated ``id_partials``
+reads ``params``.
 """
 
 import numpy as np
