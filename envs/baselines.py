@@ -353,8 +353,7 @@ class SwingUpController:
             u = -self.K @ e
         else:
             p = self.plan
-            tau = p.tau[k] + p.K[k] @ self.cost.error(x) - p.K[k] @ self.cost.error(np.concatenate([p.q[k], p.qd[k]]))
-            u = tau[t.actuated]
+            u = (p.tau[k] + p.K[k] @ (e - self.cost.error(np.concatenate([p.q[k], p.qd[k]]))))[t.actuated]
         return np.clip(u / t.tau_limits[t.actuated], -1.0, 1.0).astype(np.float32)
 
 

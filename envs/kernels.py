@@ -13,7 +13,16 @@ from numba import njit
 from mr_gym.symbolic.jit.angles import wrap_angle
 from mr_gym.symbolic.jit.pcg64 import pcg64_double, pcg64_seed
 
-__all__ = ["add_noise", "fill_normal", "pose_goal_rewards", "quintic", "restart_noise", "rotation_angles_6d", "track"]
+__all__ = [
+    "add_noise",
+    "fill_normal",
+    "pose_goal_rewards",
+    "quintic",
+    "restart_noise",
+    "rotation_angles_6d",
+    "rotations_from_6d",
+    "track",
+]
 
 
 @njit(cache=True, nogil=True)
@@ -160,6 +169,13 @@ def _unit_columns(x, R):
     R[0, 2] = R[1, 0] * R[2, 1] - R[2, 0] * R[1, 1]
     R[1, 2] = R[2, 0] * R[0, 1] - R[0, 0] * R[2, 1]
     R[2, 2] = R[0, 0] * R[1, 1] - R[1, 0] * R[0, 1]
+
+
+@njit(cache=True, nogil=True)
+def rotations_from_6d(x, out):
+    """``out[b]`` (3, 3): the rotation of the 6D representation ``x[b]`` ((B, 6)) by Gram-Schmidt (:func:`_unit_columns`)."""
+    for b in range(x.shape[0]):
+        _unit_columns(x[b], out[b])
 
 
 @njit(cache=True, nogil=True)

@@ -168,7 +168,6 @@ class ArmPhysics:
         #: the joints with a motor, ``(n,)`` booleans; the action has one entry for each (:attr:`m`)
         self.actuated = mask
         self.m = int(mask.sum())
-        self._every_joint = bool(mask.all())
 
     def _load_kernels(self):
         """The companions' kernels, loaded from the disk cache: :attr:`fused` (:mod:`mr_gym.envs.fused`), and for
@@ -296,7 +295,7 @@ class ArmPhysics:
         if a.shape != shape:
             if not (self.num == 1 and a.shape == (self.m,)):
                 raise ValueError(f"action must have shape {(self.m,) if self.num == 1 else shape}; got {a.shape}")
-        if self._every_joint:
+        if self.m == self.n:
             self.a[...] = a
         else:  # a passive joint's column stays 0: no torque
             self.a[:, self.actuated] = a.reshape(shape)

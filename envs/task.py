@@ -114,9 +114,10 @@ class ArmTask:
             shape = (len(self.dims),) if kind == "point" else (4, 4) if kind == "pose" else (p.n,)
             a = check_vector(f"options[{key!r}]", value, shape)
             if kind == "pose":
-                if distance_to_se3(a) > 1e-3:
+                off = distance_to_se3(a)
+                if off > 1e-3:
                     raise ValueError(f"options[{key!r}] is not a homogeneous transform (ch 3): its distance from "
-                                     f"SE(3) is {distance_to_se3(a):.3g}")  # fmt: skip
+                                     f"SE(3) is {off:.3g}")  # fmt: skip
                 a = project_to_se3(a)
                 if np.linalg.norm(a[:3, 3]) > self.reach:
                     raise ValueError(f"options[{key!r}]'s position {a[:3, 3].tolist()} is out of the arm's reach "

@@ -15,7 +15,7 @@ from gymnasium.vector import VectorEnv
 from mr_gym.symbolic.checks import check_number, check_vector
 
 from ..env import ArmEnv, ArmVectorEnv
-from ..kernels import pose_goal_rewards, rotation_angles_6d
+from ..kernels import pose_goal_rewards, rotation_angles_6d, rotations_from_6d
 from .reach import GoalConditioned, GoalEnv, ReachTask
 from .sampling import sample_around_home
 
@@ -43,12 +43,12 @@ def rotation_from_6d(x) -> np.ndarray:
     """The rotation matrices ``(..., 3, 3)`` of 6D representations ``x`` ``(..., 6)`` (the first column, then the
     second), by Gram-Schmidt: the first column normalised, the second made orthogonal to it and normalised, the
     third their cross product (Zhou et al. 2019, eq 16), so any 6 numbers whose two halves are independent give a
-    rotation and those of a rotation give it back."""
+    rotation and those of a rotation give it back; compiled (:func:`mr_gym.envs.kernels.rotations_from_6d`, the
+    Gram-Schmidt the goal reward uses)."""
     x = np.asarray(x, dtype=float)
-    a = x[..., :3] / np.linalg.norm(x[..., :3], axis=-1, keepdims=True)
-    b = x[..., 3:6] - np.sum(a * x[..., 3:6], axis=-1, keepdims=True) * a
-    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
-    return np.stack([a, b, np.cross(a, b)], axis=-1)
+    out = np.empty((*x.shape[:-1], 3, 3))
+    rotations_from_6d(_rows(x, 6, "x"), out.reshape(-1, 3, 3))
+    return out
 
 
 def rotation_angle_6d(x, y) -> np.ndarray:
