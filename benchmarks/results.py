@@ -206,8 +206,9 @@ def task_targets(tasks: dict) -> list:
         name = env_id.removeprefix("mr/").removesuffix("-v0")
         rows.append((f"{name} vector env, 1024 arms, vs Reacher-v5", ">= 30x", t["ratio"], "{:.0f}x"))
         swing = "SwingUp" in name
-        rows.append((f"{name} model-based baseline success", ">= 95 %" if swing else ">= 100 %",
-                     100 * t["baseline"]["success_rate"], "{:.0f} %"))  # fmt: skip
+        if "ReachAround" not in name:  # the obstacle avoider's rate is reported in the tasks block, with no target
+            rows.append((f"{name} model-based baseline success", ">= 95 %" if swing else ">= 100 %",
+                         100 * t["baseline"]["success_rate"], "{:.0f} %"))  # fmt: skip
         if t["ppo"]:
             want = ">= 80 %" if swing else {"PoseReachUR5": ">= 90 %"}.get(name, ">= 85 %")
             rows.append((f"{name} PPO success (256 arms)", want,

@@ -1,4 +1,4 @@
-"""The tasks of issue 23 (full-pose reaching): each env's 1024-arm native vector env beside MuJoCo's Reacher-v5 in
+"""The tasks of issue 23 (full-pose reaching, reaching around obstacles, the swing-up): each env's 1024-arm native vector env beside MuJoCo's Reacher-v5 in
 the same run, its model-based baseline on 100 seeded episodes, and the PPO runs of the training table found on this
 machine (``runs/<env>-ppo-s<S>``: success on the same episodes, time to 90 % or to the best reached).
 
@@ -19,10 +19,12 @@ from .results import ROOT
 from .timing import table
 
 #: the new ids, each with its PPO targets (success, minutes; None: not trained here), its baseline and its target
+#: (None: its rate reported, whatever it is, as the issue asks of the obstacle avoider)
 TASKS = {
     "mr/PoseReachUR5-v0": (0.90, 15, "PoseReacher", 1.0),
     "mr/PoseReachPanda-v0": (0.85, 30, "PoseReacher", 1.0),
     "mr/GoalPoseReachUR5-v0": (None, None, "PoseReacher", 1.0),
+    "mr/ReachAroundPanda-v0": (0.85, 30, "ObstacleAvoider", None),
     "mr/PendubotSwingUp-v0": (0.80, 15, "SwingUpController", 0.95),
     "mr/AcrobotSwingUp-v0": (0.80, 15, "SwingUpController", 0.95),
 }
@@ -60,7 +62,7 @@ def run(episodes: int = 100, num_envs: int = 1024) -> tuple[str, dict]:
         unit = "rad" if "SwingUp" in env_id else "m"
         rows.append([f"`{env_id}`, model-based baseline (`baselines.{controller}`), {episodes} seeded episodes",
                      f"{100 * base['success_rate']:.0f} %", f"final error {base['final_error']:.1e} {unit}", "-",
-                     f">= {base_target:.0%}"])  # fmt: skip
+                     "reported" if base_target is None else f">= {base_target:.0%}"])  # fmt: skip
         if ppo:
             reach = [c for c in curves if c["reached"]]
             when = (f"{want:.0%} after {np.mean([c['point']['seconds'] for c in reach]) / 60:.1f} min"
@@ -70,8 +72,9 @@ def run(episodes: int = 100, num_envs: int = 1024) -> tuple[str, dict]:
                          f"{100 * np.mean([p['success_rate'] for p in ppo]):.0f} %", when, "-",
                          f">= {want:.0%} within {minutes} min"])  # fmt: skip
     text = (
-        "The tasks of issue 23 (full-pose reaching: 2 cm and 0.1 rad; the swing-up of an underactuated 2R: upright for "
-        "2 s): each native vector env of 1024 arms (random "
+        "The tasks of issue 23 (full-pose reaching: 2 cm and 0.1 rad; reaching around 1-4 spheres: 5 cm, a collision "
+        "ends the episode as a failure, so no successful episode has one; the swing-up of an underactuated 2R: "
+        "upright for 2 s): each native vector env of 1024 arms (random "
         "actions, the mean over 1.5 s) beside Reacher-v5 in the same run, its model-based baseline, and the PPO runs "
         "of the training table found on this machine, evaluated on the same seeded episodes (the learning curve's "
         "time: training seconds, evaluations not counted).\n\n"

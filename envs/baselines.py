@@ -9,6 +9,11 @@
   stretched arm, whose tip Jacobian has lost rank) or one at a joint stop, where resolved rate stalls.
 - :class:`PoseReacher`: the same for a full pose (position and orientation): the joint goal by Newton-Raphson on
   the body error twist ``log(T_sb^-1 T_sd)`` (ch 6.2), resolved rate on the full body twist where none is found.
+- :class:`ObstacleAvoider`: reaching around spheres by resolved rate (ch 11) with repulsion: the tool's velocity
+  ``K_p (target - tip)`` loses its part into a near sphere and gains one away from it (so it slides round), and each
+  other link near a sphere is pushed away in the null space of the tip's Jacobian, ``(I - J^+ J) sum J_x^T n``
+  (ch 6's generalized inverse: the motions a redundant arm, the Panda with its seventh joint, can make without
+  moving its tip), tracked by computed torque.
 - :class:`ComputedTorqueTracker`: ``tau = M(q)(qdd_d + K_p e + K_i int e + K_d e_dot) + h(q, qd) + b qd``
   (ch 11, eq 11.35), ``h = c + g`` from the compiled model.
 - :class:`PlannedReacher`: an iLQR plan of the whole reach through the env's own physics (the exact derivatives of
@@ -32,12 +37,15 @@ import numpy as np
 from mr_gym.registry import ENV_IDS
 from mr_gym.symbolic import ikin, matrix_log6, se3_to_vec, trans_inv, vec_to_so3, wrap_angles
 
+from .kernels import segment_point_distance
+from .tasks.around import ReachAroundTask
 from .tasks.pose import PoseReachTask
 from .tasks.swingup import SwingUpTask
 from .tasks.track import TrackTask
 
 __all__ = [
     "ComputedTorqueTracker",
+    "ObstacleAvoider",
     "PlannedReacher",
     "PoseReacher",
     "RandomPolicy",
@@ -156,7 +164,7 @@ class ResolvedRateReacher:
 
     def __call__(self, obs=None):
         t = self.task.physics
-        q, qd = t.q[0], t.qd[0]
+        q = t.q[0]
         target = self._target()
         if _new_target(self._planned_for, target, t.t[0]):  # a new episode (or target): solve for its joint goal
             self.goal = self.plan(q, target)
@@ -165,6 +173,13 @@ class ResolvedRateReacher:
             qd_des = self.kp * self._travel(q, self.goal)[0]
         else:
             qd_des = self._resolved_rate(q, target)
+        return self._track(qd_des)
+
+    def _track(self, qd_des):
+        """The action that tracks the joint speeds ``qd_des`` (scaled to 80 % of the speed limits where they exceed
+        them): the speeds themselves under velocity control, else computed torque ``M K_v (qd_des - qd) + h``."""
+        t = self.task.physics
+        q, qd = t.q[0], t.qd[0]
         scale = np.max(np.abs(qd_des) / (0.8 * t.qd_limits))
         if scale > 1:
             qd_des = qd_des / scale
@@ -196,6 +211,96 @@ class PoseReacher(ResolvedRateReacher):
     def _resolved_rate(self, q, target):
         Jb = self.task.physics.model.jacobian_body(q)
         return self._step(Jb, self.kp * self._body_error(q, target), self.lam)
+
+
+class ObstacleAvoider(ResolvedRateReacher):
+    """Reaching around obstacles for :class:`mr_gym.envs.ReachAroundEnv` (either control mode): resolved rate
+    (ch 11) on the tip with repulsion from the spheres within ``influence`` of a link capsule (module doc).
+
+    The tool link: the tip's velocity ``v = K_p (target - tip)`` (at most ``v_max``) loses its component toward a
+    near sphere, weighted by how near, and gains ``k_repulse v_max (1 - c / influence) n`` (``n`` the unit vector
+    from the sphere to the capsule's nearest point, ``c`` the clearance), so the tip slides round the sphere (where
+    the sphere lies dead ahead, the way round is the one up, or the plane's). The other links: ``qd += (I - J^+ J)
+    sum_x k_null (1 - c / influence) J_x^T n``, ``J_x`` the Jacobian of the link's nearest point (its joints'
+    columns of ``v_s - [x] omega_s``, ch 5) and ``J`` the tip's: the null space of ch 6's generalized inverse, which
+    leaves the tip's motion as it is; and the nearest of those links gets the speed away from its sphere it lacks,
+    ``k_repulse v_max (1 - c / influence)``, from the null space too (the least-squares joint speed along
+    ``(n^T J_x)(I - J^+ J)``: Maciejewski and Klein's obstacle avoidance for redundant arms, 1985)."""
+
+    def __init__(self, env, kp: float = 3.0, kv: float = 25.0, damping: float = 1e-3, influence: float = 0.12,
+                 k_repulse: float = 1.5, k_null: float = 4.0, v_max: float = 0.6):  # fmt: skip
+        super().__init__(env, kp=kp, kv=kv, damping=damping)
+        if not isinstance(self.task, ReachAroundTask):
+            raise ValueError("ObstacleAvoider is for reaching around obstacles (mr/ReachAround*-v0)")
+        self.influence, self.k_repulse, self.k_null, self.v_max = influence, k_repulse, k_null, v_max
+
+    def _near(self, pts, spheres):
+        """``(link, clearance, unit normal from the sphere, nearest point)`` for each link-sphere pair within
+        :attr:`influence`."""
+        out = []
+        for k in range(len(pts) - 2):
+            for c in spheres:
+                d, s = segment_point_distance(pts[k + 1], pts[k + 2], c[:3])
+                x = pts[k + 1] + s * (pts[k + 2] - pts[k + 1])
+                clear = d - self.task.link_radius - c[3]
+                if clear < self.influence and d > 1e-9:
+                    out.append((k, clear, (x - c[:3]) / d, x))
+        return out
+
+    def _tool_velocity(self, tip, target, near, last):
+        """The tip's velocity: toward ``target``, slid round the spheres near the tool link ``last``."""
+        dims = self.task.dims
+        v = np.zeros(3)
+        v[dims] = self.kp * (target - tip[dims])
+        speed = np.linalg.norm(v)
+        if speed > self.v_max:
+            v *= self.v_max / speed
+        for k, clear, nrm, _ in near:
+            if k != last:
+                continue
+            w = min(1.0, max(0.0, 1.0 - clear / self.influence))
+            into = v @ nrm
+            if into < 0:
+                tangent = v - into * nrm
+                if np.linalg.norm(tangent) < 0.2 * abs(into):  # dead ahead: round by the way up (or the plane's)
+                    up = np.array([0.0, 1.0, 0.0]) if self.task.physics.robot.planar else np.array([0.0, 0.0, 1.0])
+                    up = up - (up @ nrm) * nrm
+                    tangent = abs(into) * up / max(np.linalg.norm(up), 1e-9)
+                v = v - w * into * nrm + w * tangent * 0.5
+            v = v + self.k_repulse * self.v_max * w * nrm
+        return v[dims]
+
+    def __call__(self, obs=None):
+        task, t = self.task, self.task.physics
+        q = t.q[0]
+        s = task.spheres[0]
+        spheres = s[s[:, 3] > 0]
+        pts = task.skeleton(q)
+        Js = t.model.jacobian_space(q)
+        tip = pts[-1]
+        dims = task.dims
+        Jp = (Js[3:] - vec_to_so3(tip) @ Js[:3])[dims]  # the tip's velocity v_s - [p] omega_s (ch 5)
+        near = self._near(pts, spheres)
+        qd_des = self._step(Jp, self._tool_velocity(tip, task.target[0], near, t.n - 1), self.lam)
+        N = np.eye(t.n) - np.linalg.pinv(Jp) @ Jp  # the null space of the tip's Jacobian (ch 6)
+        push, worst = np.zeros(t.n), None
+        for k, clear, nrm, x in near:
+            if k == t.n - 1:
+                continue
+            a = np.zeros(t.n)  # n^T J_x: the link point's speed away from the sphere per joint speed
+            a[: k + 1] = nrm @ (Js[3:] - vec_to_so3(x) @ Js[:3])[:, : k + 1]  # link k + 1: joints 1 .. k + 1
+            push += self.k_null * (1.0 - clear / self.influence) * a
+            if worst is None or clear < worst[0]:
+                worst = (clear, a)
+        qd_des = qd_des + N @ push
+        if worst is not None:  # the nearest link gets its speed away exactly, where the null space allows it
+            clear, a = worst
+            want = self.k_repulse * self.v_max * (1.0 - clear / self.influence)
+            aN = a @ N
+            short = want - a @ qd_des
+            if short > 0:
+                qd_des = qd_des + aN * short / (aN @ aN + self.lam)
+        return self._track(qd_des)
 
 
 class ComputedTorqueTracker:
@@ -375,6 +480,8 @@ def baseline_for(env):
         return ComputedTorqueTracker(env)
     if isinstance(task, SwingUpTask):
         return SwingUpController(env)
+    if isinstance(task, ReachAroundTask):
+        return ObstacleAvoider(env)
     return PoseReacher(env) if isinstance(task, PoseReachTask) else ResolvedRateReacher(env)
 
 
@@ -406,7 +513,7 @@ def evaluate(
 
 def _final_error(info):
     """The task's error at the last step: the tip's distance, the largest tracking or upright error."""
-    for key in ("distance", "tracking_error", "upright_error"):
+    for key in ("distance", "tracking_error", "upright_error"):  # (reaching around obstacles: its distance)
         if key in info:
             return info[key]
     raise KeyError(f"no error in the info {sorted(info)}")

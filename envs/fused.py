@@ -17,6 +17,7 @@ import numba
 import numpy as np
 from numba import njit
 
+from mr_gym.envs.kernels import link_clearances, skeleton_into
 from mr_gym.symbolic.jit.angles import wrap_angle
 from mr_gym.symbolic.jit.lie import log6_into
 
@@ -378,3 +379,75 @@ def swing_up_parallel(q, qd, a, up, held, step_dt, qd_lim, weights, off, obs, ou
     for c in numba.prange((B + CHUNK - 1) // CHUNK):
         swing_up_arms(c * CHUNK, min(B, (c + 1) * CHUNK), q, qd, a, up, held, step_dt, qd_lim, weights, off, obs,
                       out)  # fmt: skip
+
+
+_AROUND = (
+    "float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[:, ::1], "
+    "float64[:, :, ::1], float64[::1], float64[::1], int64[::1], int64[::1], float32[:, ::1], float64[:, ::1]"
+)
+
+
+@njit(cache=True, nogil=True)
+def reach_around_arms(lo, hi, q, qd, a, target, S, home, spheres, qd_lim, weights, dims, off, obs, out):
+    """Arms ``lo`` to ``hi - 1`` of reaching around obstacles: the observation fields ``cos q, sin q, qd / qd_lim,
+    tip, target, target - tip, obstacles, clearance`` at the offsets ``off`` (``obstacles``: each sphere's centre
+    (``dims``) and radius; ``clearance``: each link capsule's, :func:`mr_gym.envs.kernels.link_clearances` on the
+    skeleton of :func:`mr_gym.envs.kernels.skeleton_into`, from ``S`` and ``home``) and ``out[b] = (reward, distance,
+    clearance, reward_dist, reward_margin, reward_ctrl, collision, success)``: ``reward = alive - w_d distance -
+    w_m sum_k max(0, 1 - c_k / margin) - ctrl_cost |a|^2 - penalty [collision]`` with ``weights = (w_d, ctrl_cost,
+    threshold, alive, margin, w_m, penalty, link_radius, cap)``; a collision is a clearance below 0, success the tip
+    within ``threshold`` of the target without one."""
+    n = q.shape[1]
+    K = spheres.shape[1]
+    k = dims.shape[0]
+    pts = np.empty((n + 2, 3))
+    work = np.empty((3, 4, 4))
+    clear = np.empty(n)
+    for b in range(lo, hi):
+        skeleton_into(S, home, q[b], pts, work)
+        joint_fields(q, qd, b, qd_lim, off, obs)
+        d2 = 0.0
+        for i in range(k):
+            p = pts[n + 1, dims[i]]
+            e = target[b, i] - p
+            d2 += e * e
+            obs[b, off[3] + i] = p
+            obs[b, off[4] + i] = target[b, i]
+            obs[b, off[5] + i] = e
+        for s in range(K):
+            for i in range(k):
+                obs[b, off[6] + (k + 1) * s + i] = spheres[b, s, dims[i]]
+            obs[b, off[6] + (k + 1) * s + k] = max(0.0, spheres[b, s, 3])
+        least = link_clearances(pts, spheres[b], weights[7], weights[8], clear)
+        margin = 0.0
+        for j in range(n):
+            obs[b, off[7] + j] = clear[j]
+            margin += max(0.0, 1.0 - clear[j] / weights[4])
+        a2 = 0.0
+        for j in range(a.shape[1]):
+            a2 += a[b, j] * a[b, j]
+        dist = math.sqrt(d2)
+        hit = least < 0.0
+        out[b, 1] = dist
+        out[b, 2] = least
+        out[b, 3] = -weights[0] * dist
+        out[b, 4] = -weights[5] * margin
+        out[b, 5] = -weights[1] * a2
+        out[b, 6] = 1.0 if hit else 0.0
+        out[b, 0] = weights[3] + out[b, 3] + out[b, 4] + out[b, 5] - (weights[6] if hit else 0.0)
+        out[b, 7] = 1.0 if dist < weights[2] and not hit else 0.0
+
+
+@kernel(f"void({_AROUND})")
+def reach_around_serial(q, qd, a, target, S, home, spheres, qd_lim, weights, dims, off, obs, out):
+    """Reaching around obstacles: the observations and rewards of every arm (:func:`reach_around_arms`)."""
+    reach_around_arms(0, q.shape[0], q, qd, a, target, S, home, spheres, qd_lim, weights, dims, off, obs, out)
+
+
+@kernel(f"void({_AROUND})", parallel=True)
+def reach_around_parallel(q, qd, a, target, S, home, spheres, qd_lim, weights, dims, off, obs, out):
+    """:func:`reach_around_serial` in chunks of :data:`CHUNK` arms across the threads."""
+    B = q.shape[0]
+    for c in numba.prange((B + CHUNK - 1) // CHUNK):
+        reach_around_arms(c * CHUNK, min(B, (c + 1) * CHUNK), q, qd, a, target, S, home, spheres, qd_lim, weights,
+                          dims, off, obs, out)  # fmt: skip

@@ -1,5 +1,6 @@
 """The robot-independent numba kernels of the tasks: the quintic time scaling, the tracking task's
-observations and rewards, the full-pose goal reward (the angle between 6D rotations), and the observation noise of
+observations and rewards, the full-pose goal reward (the angle between 6D rotations), the arm's skeleton and the
+clearance of its capsule links from spheres (reaching around obstacles), and the observation noise of
 randomized arms (the kernels that call a robot's model
 are in :mod:`mr_gym.envs.fused` and :mod:`mr_gym.envs.fused_random`)."""
 
@@ -11,16 +12,21 @@ import numpy as np
 from numba import njit
 
 from mr_gym.symbolic.jit.angles import wrap_angle
+from mr_gym.symbolic.jit.lie import exp6_into, mul4
 from mr_gym.symbolic.jit.pcg64 import pcg64_double, pcg64_seed
 
 __all__ = [
     "add_noise",
     "fill_normal",
+    "link_clearances",
+    "place_spheres",
     "pose_goal_rewards",
     "quintic",
     "restart_noise",
     "rotation_angles_6d",
     "rotations_from_6d",
+    "segment_point_distance",
+    "skeleton_into",
     "track",
 ]
 
@@ -211,3 +217,117 @@ def pose_goal_rewards(a, d, w_pos, w_rot, pos_threshold, rot_threshold, sparse, 
             out[b] = -1.0 if dist >= pos_threshold or angle[b] >= rot_threshold else 0.0
         else:
             out[b] = -(w_pos * dist + w_rot * angle[b])
+
+
+@njit(cache=True, nogil=True)
+def skeleton_into(S, home, q, pts, work):
+    """The arm's skeleton at ``q``: ``pts`` (n + 2, 3) holds the base (the origin), each joint's axis point, then the
+    tool's origin. ``home`` (n + 1, 3) holds those points at ``q = 0`` (:func:`mr_gym.envs.skeleton.home_points`): a
+    point on joint ``i``'s axis moves with ``e^[S_1]q_1 ... e^[S_(i-1)]q_(i-1)`` (joint ``i`` turns about it; the
+    product of exponentials, ch 4 eq 4.14), the tool's with all ``n``. So the segment from point ``i + 1`` to point
+    ``i + 2`` is fixed in link ``i + 1``: the axis of the capsule that models it. ``work`` is (3, 4, 4)."""
+    n = S.shape[1]
+    P, E, tmp = work[0], work[1], work[2]
+    for a in range(4):
+        for b in range(4):
+            P[a, b] = 1.0 if a == b else 0.0
+    pts[0, 0], pts[0, 1], pts[0, 2] = 0.0, 0.0, 0.0
+    for j in range(n + 1):
+        for a in range(3):
+            pts[j + 1, a] = P[a, 0] * home[j, 0] + P[a, 1] * home[j, 1] + P[a, 2] * home[j, 2] + P[a, 3]
+        if j < n:
+            exp6_into(S, j, q[j], E)
+            mul4(P, E, tmp)
+            P[:, :] = tmp
+
+
+@njit(cache=True, nogil=True)
+def segment_point_distance(a, b, c):
+    """The distance from the point ``c`` (3,) to the segment from ``a`` to ``b``, and the fraction ``t`` in [0, 1] of
+    its nearest point ``a + t (b - a)``: ``t`` is the projection ``(c - a) . (b - a) / |b - a|^2`` clamped into
+    [0, 1] (0 for a segment of no length, a point)."""
+    e0, e1, e2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    f0, f1, f2 = c[0] - a[0], c[1] - a[1], c[2] - a[2]
+    L2 = e0 * e0 + e1 * e1 + e2 * e2
+    t = 0.0
+    if L2 > 1e-24:
+        t = min(1.0, max(0.0, (f0 * e0 + f1 * e1 + f2 * e2) / L2))
+    d0, d1, d2 = f0 - t * e0, f1 - t * e1, f2 - t * e2
+    return math.sqrt(d0 * d0 + d1 * d1 + d2 * d2), t
+
+
+@njit(cache=True, nogil=True)
+def link_clearances(pts, spheres, radius, cap, out):
+    """``out[k]`` (n,): the clearance of link ``k + 1``'s capsule (the segment ``pts[k + 1]`` to ``pts[k + 2]`` of
+    :func:`skeleton_into`, ``radius`` thick) from the nearest sphere of ``spheres`` (K, 4: centre, radius; a row of
+    radius 0 or less is no sphere): the segment-centre distance less both radii, negative when they overlap, at
+    most ``cap``. Returns the smallest clearance."""
+    least = cap
+    for k in range(out.shape[0]):
+        c = cap
+        for s in range(spheres.shape[0]):
+            if spheres[s, 3] > 0.0:
+                d, _ = segment_point_distance(pts[k + 1], pts[k + 2], spheres[s])
+                c = min(c, d - radius - spheres[s, 3])
+        out[k] = c
+        least = min(least, c)
+    return least
+
+
+@njit(cache=True, nogil=True)
+def sphere_clearance(pts, centre, r, radius):
+    """The clearance of the sphere (``centre`` (3,), radius ``r``) from the nearest link capsule of the skeleton
+    ``pts`` (:func:`link_clearances`' capsules, ``radius`` thick)."""
+    c = math.inf
+    for k in range(pts.shape[0] - 2):
+        d, _ = segment_point_distance(pts[k + 1], pts[k + 2], centre)
+        c = min(c, d - radius - r)
+    return c
+
+
+@njit(cache=True, nogil=True)
+def place_spheres(S, home, q0, qt, target, dims, draws, radii, radius, margin, floor, count, out):
+    """Up to ``count`` spheres into ``out`` (slots, 4; the rows not placed left 0) from the uniform ``draws``
+    (tries, 2 + len(dims)) in [0, 1): each try's radius ``radii[0] + (radii[1] - radii[0]) draws[0]``, its centre
+    ``tip + u (target - tip) + r w`` on the way from the tip at ``q0`` to ``target`` (``u = 0.3 + 0.4 draws[1]``; ``w``
+    the rest of the draws mapped into the unit ball), kept if it clears by ``margin`` the arm at ``q0`` and at ``qt``
+    (if it is finite), the target by ``radius + margin`` (the tool's capsule there) and the height ``floor``
+    (``-inf``: none). Returns the count placed."""
+    n = S.shape[1]
+    k = dims.shape[0]
+    work = np.empty((3, 4, 4))
+    p0 = np.empty((n + 2, 3))
+    pt = np.empty((n + 2, 3))
+    skeleton_into(S, home, q0, p0, work)
+    use_qt = math.isfinite(qt[0])
+    if use_qt:
+        skeleton_into(S, home, qt, pt, work)
+    c = np.zeros(3)
+    placed = 0
+    for t in range(draws.shape[0]):
+        if placed == count:
+            break
+        r = radii[0] + (radii[1] - radii[0]) * draws[t, 0]
+        u = 0.3 + 0.4 * draws[t, 1]
+        w2 = 0.0
+        for i in range(k):
+            w = 2.0 * draws[t, 2 + i] - 1.0
+            w2 += w * w
+        scale = r / max(1.0, math.sqrt(w2))
+        d2 = 0.0
+        for i in range(k):
+            tip = p0[n + 1, dims[i]]
+            c[dims[i]] = tip + u * (target[i] - tip) + scale * (2.0 * draws[t, 2 + i] - 1.0)
+            e = c[dims[i]] - target[i]
+            d2 += e * e
+        if c[2] - r < floor or math.sqrt(d2) < r + radius + margin:
+            continue
+        if sphere_clearance(p0, c, r, radius) < margin:
+            continue
+        if use_qt and sphere_clearance(pt, c, r, radius) < margin:
+            continue
+        for i in range(3):
+            out[placed, i] = c[i]
+        out[placed, 3] = r
+        placed += 1
+    return placed

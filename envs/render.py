@@ -1,8 +1,8 @@
 """Headless rendering of an arm with Pillow: no display, no OpenGL, about a millisecond a frame.
 
 Planar arms are drawn in their plane; spatial arms in an orthographic view from
-``azimuth`` / ``elevation`` with the floor grid. The skeleton joins the joint
-axes (each drawn at the point nearest the previous one) and the end-effector.
+``azimuth`` / ``elevation`` with the floor grid. The skeleton (:mod:`mr_gym.envs.skeleton`) joins the joint
+axes (each drawn at the point nearest the previous one) and the end-effector; obstacles are drawn as discs.
 """
 
 from __future__ import annotations
@@ -12,37 +12,11 @@ import math
 import numpy as np
 from PIL import Image, ImageDraw
 
-from mr_gym.symbolic import matrix_exp6, vec_to_se3
 from mr_gym.symbolic.robots import Robot
 
-__all__ = ["Renderer", "skeleton"]
+from .skeleton import home_points, skeleton
 
-
-def _home_points(robot: Robot) -> np.ndarray:
-    """A point on each joint axis (nearest the previous point), then the end-effector, at home: ``(n + 1, 3)``."""
-    prev = np.zeros(3)
-    pts = []
-    for i in range(robot.n):
-        if not robot.is_revolute[i]:  # prismatic: its motion starts where the chain is
-            pts.append(prev.copy())
-            continue
-        w, q = robot.Slist[:3, i], robot.axis_point(i)  # the axis point nearest the origin
-        prev = q + ((prev - q) @ w) * w
-        pts.append(prev.copy())
-    pts.append(robot.M[:3, 3].copy())
-    return np.array(pts)
-
-
-def skeleton(robot: Robot, q, home=None) -> np.ndarray:
-    """The skeleton points at configuration ``q``: the base, each joint axis point, the end-effector."""
-    home = _home_points(robot) if home is None else home
-    T = np.eye(4)
-    out = [np.zeros(3)]
-    for i in range(robot.n):
-        out.append(T[:3, :3] @ home[i] + T[:3, 3])
-        T = T @ matrix_exp6(vec_to_se3(robot.Slist[:, i] * q[i]))
-    out.append(T[:3, :3] @ home[-1] + T[:3, 3])
-    return np.array(out)
+__all__ = ["Renderer"]
 
 
 class Renderer:
@@ -51,7 +25,7 @@ class Renderer:
     def __init__(self, robot: Robot, size: int = 400, azimuth: float = 40.0, elevation: float = 25.0):
         self.robot = robot
         self.size = int(size)
-        self.home = _home_points(robot)
+        self.home = home_points(robot)
         reach = float(np.linalg.norm(np.diff(np.vstack([np.zeros(3), self.home]), axis=0), axis=1).sum())
         self.scale = 0.45 * self.size / max(reach, 1e-6)
         az, el = math.radians(azimuth), math.radians(elevation)
@@ -80,6 +54,10 @@ class Renderer:
             c = self._px([0, 0, 0])
             d.line([(0, c[1]), (self.size, c[1])], fill=(230, 230, 225))
             d.line([(c[0], 0), (c[0], self.size)], fill=(230, 230, 225))
+        for c in extras.get("spheres", ()):  # obstacles (centre, radius), behind the arm: an orthographic view
+            x, y = self._px(c[:3])
+            r = float(c[3]) * self.scale
+            d.ellipse([x - r, y - r, x + r, y + r], fill=(240, 200, 160), outline=(200, 120, 60), width=2)
         if "reference" in extras:  # a ghost of the reference configuration
             self._arm(d, skeleton(self.robot, extras["reference"], self.home), (200, 200, 210), (200, 200, 210), 5)
         pts = skeleton(self.robot, q, self.home)

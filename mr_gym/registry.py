@@ -41,6 +41,7 @@ _TRACK = ("track:TorqueTrackEnv", "track:TorqueTrackVectorEnv")
 _POSE = ("pose:PoseReachEnv", "pose:PoseReachVectorEnv")
 _GOAL_POSE = ("pose:GoalPoseReachEnv", "pose:GoalPoseReachVectorEnv")
 _SWING = ("swingup:SwingUpEnv", "swingup:SwingUpVectorEnv")
+_AROUND = ("around:ReachAroundEnv", "around:ReachAroundVectorEnv")
 #: the underactuated 2R's torque limits (N m): the Pendubot's shoulder, the Acrobot's elbow; too small to lift the
 #: arm directly (19.6 N m holds it straight out, 4.9 N m its forearm)
 SWING_LIMITS = (8.0, 4.0)
@@ -71,6 +72,8 @@ SPECS = {
     "mr/PoseReachPanda-v0": (*_POSE, {"robot": "panda"}),
     "mr/GoalPoseReachUR5-v0": (*_GOAL_POSE, {"robot": "ur5"}),
     "mr/GoalPoseReachPanda-v0": (*_GOAL_POSE, {"robot": "panda"}),
+    # reaching around 1-4 spheres between the start and the target, the links as capsules; a collision ends it
+    "mr/ReachAroundPanda-v0": (*_AROUND, {"robot": "panda"}),
     # underactuated swing-up: the planar 2R in a vertical plane with one passive joint
     "mr/AcrobotSwingUp-v0": (
         *_SWING,
@@ -99,6 +102,7 @@ ANY_ARM = {
     "mr/TorqueTrack-v0": (*_TRACK, {"robot": None}),
     "mr/PoseReach-v0": (*_POSE, {"robot": None}),
     "mr/GoalPoseReach-v0": (*_GOAL_POSE, {"robot": None}),
+    "mr/ReachAround-v0": (*_AROUND, {"robot": None}),
 }
 #: the registered ids with a fixed arm (every test runs on each)
 ENV_IDS = tuple(SPECS)

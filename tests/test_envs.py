@@ -319,13 +319,18 @@ UNSOLVED = {
 }
 
 
+#: the ids whose baseline's rate is measured rather than required to be 100 % (issue 23 asks for it "whatever it
+#: is"), each with the least it must keep: the obstacle avoider stalls in a few episodes (docs/environments.md)
+PARTLY_SOLVED = {"mr/ReachAroundPanda-v0": 0.8}
+
+
 @pytest.mark.parametrize(
     "env_id",
     [pytest.param(i, marks=pytest.mark.xfail(strict=True, reason=UNSOLVED[i])) if i in UNSOLVED else i for i in IDS],
 )
 def test_model_based_baselines_solve_the_tasks(env_id):
     res = evaluate(env_id, envs.baselines.baseline_for, episodes=10, seed=100)
-    assert res["success_rate"] == 1.0, res
+    assert res["success_rate"] >= PARTLY_SOLVED.get(env_id, 1.0), res
     rnd = evaluate(env_id, RandomPolicy, episodes=3, seed=100)
     assert rnd["mean_return"] < res["mean_return"]
 

@@ -210,7 +210,11 @@ _value = st.one_of(_number, st.lists(_number, min_size=0, max_size=7), st.text(m
 @settings(max_examples=40, deadline=None)
 @given(
     env_id=st.sampled_from(IDS),
-    options=st.dictionaries(st.sampled_from(["q", "qd", "target", "q_start", "q_goal", "junk"]), _value, max_size=3),
+    options=st.dictionaries(
+        st.sampled_from(["q", "qd", "target", "q_start", "q_goal", "obstacles", "junk"]),
+        st.one_of(_value, st.lists(st.lists(_number, min_size=0, max_size=5), min_size=0, max_size=5)),
+        max_size=3,
+    ),
 )
 def test_any_reset_options_are_a_clear_error_or_a_start_in_the_space(env_id, options):
     env = gym.make(env_id)

@@ -1,6 +1,7 @@
 """The tasks: reaching a point (and its goal-conditioned form), reaching a full pose (and its goal-conditioned
-form) and tracking a joint trajectory."""
+form), reaching around obstacles, tracking a joint trajectory and swinging an underactuated arm up."""
 
+from .around import ReachAroundEnv, ReachAroundTask, ReachAroundVectorEnv
 from .pose import (
     GoalPoseReachEnv,
     GoalPoseReachTask,
@@ -22,6 +23,9 @@ __all__ = [
     "PoseReachEnv",
     "PoseReachTask",
     "PoseReachVectorEnv",
+    "ReachAroundEnv",
+    "ReachAroundTask",
+    "ReachAroundVectorEnv",
     "ReachEnv",
     "ReachTask",
     "ReachVectorEnv",

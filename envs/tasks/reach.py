@@ -104,16 +104,20 @@ class ReachTask(ArmTask):
             return bool(np.all(np.abs(p.model.gravity_forces(q)) <= self.HOLD_FRACTION * p.tau_limits))
         return True
 
-    def target_pose(self, rng):
-        """A target the arm can reach: the tool pose ``T_sb`` (4, 4) of a random configuration around home (or
-        within the limits) that passes :meth:`_good_target` (the last of 1000 tries if none does)."""
+    def target_configuration(self, rng):
+        """A target the arm can reach: a random configuration around home (or within the limits) that passes
+        :meth:`_good_target` (the last of 1000 tries if none does), and its tool pose ``T_sb`` (4, 4)."""
         p = self.physics
         for _ in range(1000):
             qt = sample_around_home(p, self.home, rng, 1.2)
             T = p.model.fk(qt)
             if self._good_target(qt, T[:3, 3]):
                 break
-        return T
+        return qt, T
+
+    def target_pose(self, rng):
+        """The tool pose ``T_sb`` (4, 4) of :meth:`target_configuration`."""
+        return self.target_configuration(rng)[1]
 
     def sample(self, i, rng, options):
         p = self.physics

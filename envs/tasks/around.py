@@ -1,0 +1,267 @@
+"""Reaching around obstacles: bring the tip to a target past spheres placed between it and the start.
+
+Each link is a capsule about the arm's skeleton (:mod:`mr_gym.envs.skeleton`: the segment from one joint's axis
+point to the next, the last to the tool, moved by the product of exponentials of ch 4), ``link_radius`` thick; its
+clearance from a sphere is the closed-form segment-point distance less both radii. The fused kernel computes every
+link's clearance each step: the observation has them, a link inside ``margin`` is penalised, and a clearance below 0
+is a collision, which ends the episode (``info["collision"]``). A redundant arm (the Panda's seventh joint) can keep
+its tip on its way and move its elbow out of a sphere's way in the null space of the tip's Jacobian (ch 6's
+generalized inverse): :class:`mr_gym.envs.baselines.ObstacleAvoider`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium.vector import VectorEnv
+
+from mr_gym.symbolic.checks import check_count, check_number, check_vector
+
+from ..env import ArmEnv, ArmVectorEnv
+from ..kernels import place_spheres
+from ..skeleton import clearances, home_points, skeleton
+from .reach import ReachTask
+from .sampling import sample_around_home
+
+__all__ = ["COLLISION", "ReachAroundEnv", "ReachAroundTask", "ReachAroundVectorEnv"]
+
+#: ``info["reason"]`` of an episode a collision ended
+COLLISION = "collision: a link's capsule entered an obstacle"
+
+
+class ReachAroundTask(ReachTask):
+    """Reaching (:class:`~mr_gym.envs.tasks.reach.ReachTask`'s starts and targets, a target 45 cm or more from the
+    start's tip: :attr:`min_separation`) with ``num_obstacles`` spheres between the start's tip and the target, clear
+    of the arm (by ``margin``) at the start and in the target's configuration (by ``margin``)."""
+
+    name = "reach_around"
+    info_keys = ("distance", "clearance", "reward_dist", "reward_margin", "reward_ctrl", "collision")
+    reset_options = {"target": "point", "q": "joints", "qd": "speeds", "obstacles": "spheres"}
+    observe_kernel = "reach_around"
+    #: tries to place each sphere before it is left out
+    TRIES = 64
+
+    def __init__(
+        self,
+        num=1,
+        robot="panda",
+        *,
+        num_obstacles=(1, 4),
+        obstacle_radii=None,
+        link_radius: float | None = None,
+        margin: float | None = None,
+        margin_weight: float = 0.5,
+        alive_bonus: float = 1.0,
+        collision_penalty: float = 10.0,
+        **kwargs,
+    ):
+        lo_hi = num_obstacles if isinstance(num_obstacles, (tuple, list)) else (num_obstacles, num_obstacles)
+        if len(lo_hi) != 2:
+            raise ValueError(f"num_obstacles must be a count or (least, most); got {num_obstacles!r}")
+        lo = check_count("num_obstacles", lo_hi[0], least=0, most=16)
+        hi = check_count("num_obstacles", lo_hi[1], least=max(lo, 1), most=16)
+        self.num_obstacles = (lo, hi)
+        self._slots = hi  # the observation has a slot for each sphere there may be
+        self.margin_weight = check_number("margin_weight", margin_weight)
+        self.alive_bonus = check_number("alive_bonus", alive_bonus)
+        self.collision_penalty = check_number("collision_penalty", collision_penalty)
+        super().__init__(num, robot, **kwargs)
+        p = self.physics
+        r = p.robot
+        scale = float(r.M[0, 3]) if r.planar else 1.0  # lengths in metres for a spatial arm, of the arm's for a planar
+        radii = (0.05 * scale, 0.1 * scale) if obstacle_radii is None else obstacle_radii
+        self.obstacle_radii = check_vector("obstacle_radii", radii, (2,))
+        if not 0 < self.obstacle_radii[0] <= self.obstacle_radii[1] <= 0.5 * self.reach:
+            raise ValueError(f"obstacle_radii must be 0 < least <= most <= {0.5 * self.reach:.3g} (half the reach); "
+                             f"got {self.obstacle_radii.tolist()}")  # fmt: skip
+        self.link_radius = check_number("link_radius", 0.04 * scale if link_radius is None else link_radius,
+                                        positive=True, most=0.25 * self.reach)  # fmt: skip
+        self.margin = check_number("margin", 0.05 * scale if margin is None else margin, positive=True)
+        #: a target is drawn again (up to :attr:`TRIES` times) until it is this far from the start's tip
+        self.min_separation = 0.45 * scale
+        self.spheres = np.zeros((p.num, self._slots, 4))  # each arm's spheres: centre, radius (0: no sphere)
+        self._S = np.array(r.Slist, dtype=float, order="C")  # a writable C copy: the kernel's signature
+        self._home_points = home_points(r)
+        #: the kernel's weights (w_d, ctrl_cost, threshold, alive, margin, w_m, penalty, link_radius, cap)
+        self._weights = np.array([self.distance_weight, self.ctrl_cost, self.success_threshold, self.alive_bonus,
+                                  self.margin, self.margin_weight, self.collision_penalty, self.link_radius,
+                                  self.reach])  # fmt: skip
+
+    def _fields(self, n, k):
+        return [*super()._fields(n, k), ("obstacles", self._slots * (k + 1)), ("clearance", n)]
+
+    def _bounds(self):
+        R, k = self.reach, len(self.dims)
+        per = np.array([-R] * k + [0.0]), np.array([R] * (k + 1))
+        return {**super()._bounds(), "obstacles": (np.tile(per[0], self._slots), np.tile(per[1], self._slots)),
+                "clearance": (-R, R)}  # fmt: skip
+
+    # ----- options
+    def checked_options(self, options):
+        """As :meth:`ArmTask.checked_options`, and ``"obstacles"``: ``(k, len(dims) + 1)`` rows of a centre and a
+        radius, ``k`` up to the slots (``num_obstacles[1]``), each centre within the reach, each radius positive and
+        at most half the reach. A start in collision is taken (its first step ends the episode)."""
+        spheres = None
+        if isinstance(options, dict) and "obstacles" in options:
+            options = dict(options)
+            spheres = self._checked_spheres(options.pop("obstacles"))
+        out = super().checked_options(options)
+        if spheres is not None:
+            out["obstacles"] = spheres
+        return out
+
+    def _checked_spheres(self, value):
+        k = len(self.dims)
+        rows = np.shape(value)[0] if np.ndim(value) == 2 else -1
+        if not 0 <= rows <= self._slots:
+            raise ValueError(f"options['obstacles'] must be (k, {k + 1}) rows of a centre and a radius, k at most "
+                             f"{self._slots}; got shape {np.shape(value)}")  # fmt: skip
+        a = check_vector("options['obstacles']", value, (rows, k + 1))
+        R = self.reach
+        if np.any(a[:, k] <= 0) or np.any(a[:, k] > 0.5 * R):
+            raise ValueError(f"options['obstacles']'s radii must be positive, at most {0.5 * R:.3g}; got "
+                             f"{a[:, k].tolist()}")  # fmt: skip
+        if np.any(np.linalg.norm(a[:, :k], axis=1) > R):
+            raise ValueError(f"options['obstacles']'s centres must be within the arm's reach ({R:.3g})")
+        out = np.zeros((self._slots, 4))
+        out[:rows, self.dims] = a[:, :k]
+        out[:rows, 3] = a[:, k]
+        return out
+
+    # ----- episodes
+    def sample(self, i, rng, options):
+        p = self.physics
+        p.q[i] = sample_around_home(p, self.home, rng, 0.3)
+        p.qd[i] = 0.0
+        for key, where in (("q", p.q), ("qd", p.qd)):
+            if key in options:
+                where[i] = options[key]
+        tip = p.model.fk(p.q[i])[self.dims, 3]
+        for _ in range(self.TRIES):  # a target far enough from the start, and a sphere or more between them
+            for _ in range(self.TRIES):
+                qt, T = self.target_configuration(rng)
+                if np.linalg.norm(T[self.dims, 3] - tip) >= self.min_separation:
+                    break
+            self.target[i] = options["target"] if "target" in options else T[self.dims, 3]
+            if "obstacles" in options:
+                self.spheres[i] = options["obstacles"]
+                break
+            # the target's configuration is clear of them, unless the target was given
+            self.spheres[i] = self.place_obstacles(rng, p.q[i], self.target[i], None if "target" in options else qt)
+            if self.spheres[i, 0, 3] > 0 or self.num_obstacles[0] == 0:
+                break
+
+    def skeleton(self, q) -> np.ndarray:
+        """The skeleton ``(n + 2, 3)`` at ``q`` whose segments ``k + 1`` to ``k + 2`` are the link capsules' axes
+        (:func:`mr_gym.envs.skeleton.skeleton`)."""
+        return skeleton(self.physics.robot, q, self._home_points)
+
+    def clearances(self, q, spheres) -> np.ndarray:
+        """Each link's clearance ``(n,)`` at ``q`` from ``spheres`` (K, 4), as the kernel computes it."""
+        return clearances(self.physics.robot, q, spheres, self.link_radius, self.reach, self._home_points)
+
+    def place_obstacles(self, rng, q0, target, qt=None) -> np.ndarray:
+        """``(slots, 4)`` spheres (centre, radius; the unused rows 0): a count uniform in ``num_obstacles``, each
+        centred on the segment from the tip at ``q0`` to ``target`` (30-70 % of the way) give or take up to its own
+        radius, its radius uniform in ``obstacle_radii``; kept if it clears the arm at ``q0`` and in the configuration
+        ``qt`` (if given) by ``margin``, the target by ``link_radius + margin`` and (an arm standing on a floor) the
+        floor (:func:`mr_gym.envs.kernels.place_spheres`). A sphere not placed within
+        :attr:`TRIES` tries each is left out."""
+        out = np.zeros((self._slots, 4))
+        count = int(rng.integers(self.num_obstacles[0], self.num_obstacles[1] + 1))
+        if count == 0:
+            return out
+        draws = rng.random((self.TRIES * count, 2 + len(self.dims)))
+        qt = np.full(self.physics.n, np.nan) if qt is None else np.asarray(qt, dtype=float)
+        place_spheres(self._S, self._home_points, np.asarray(q0, dtype=float), qt, np.asarray(target, dtype=float),
+                      self._dims, draws, self.obstacle_radii, self.link_radius, self.margin,
+                      -np.inf if self._floor is None else 0.0, count, out)  # fmt: skip
+        return out
+
+    # ----- observation, reward, end
+    def compute(self):
+        p = self.physics
+        p.thread_choices["observe"](
+            p.q, p.qd, p.a, self.target, self._S, self._home_points, self.spheres, p.qd_limits, self._weights,
+            self._dims, self._offsets, self.obs, self.out,
+        )  # fmt: skip
+
+    def step(self, action):
+        """As :meth:`ArmTask.step`; a collision also ends the episode."""
+        reward, terminated = super().step(action)
+        return reward, terminated | (self.out[:, 6] > 0.5)
+
+    def info(self, i=None):
+        d = super().info(i)
+        if i is None:
+            d["collision"] = d["collision"] > 0.5
+            if d["collision"].any():
+                reason = d.get("reason", np.full(self.physics.num, ""))
+                d["reason"] = np.where(d["collision"] & (reason == ""), COLLISION, reason)
+            return d
+        d["collision"] = bool(d["collision"] > 0.5)
+        if d["collision"] and "reason" not in d:
+            d["reason"] = COLLISION
+        return d
+
+    def render_targets(self, i):
+        s = self.spheres[i]
+        return {**super().render_targets(i), "spheres": s[s[:, 3] > 0].copy()}
+
+
+_DOC = """
+    ## Description
+    The compiled model of :mod:`mr_gym.symbolic` integrated as in :class:`~mr_gym.envs.ReachEnv`. Each link is a
+    capsule ``link_radius`` thick (4 cm; a planar arm's: 4 % of its length) about the arm's skeleton: from one
+    joint's axis point to the next, the last link's to the tool. Between the start's tip and the target lie
+    ``num_obstacles`` spheres (1 to 4), each 30-70 % of the way, off the line by up to its radius (5-10 cm), clear of
+    the arm at the start and in the target's configuration. A collision (a link's clearance below 0) ends the
+    episode; the arm must go round.
+
+    ## Action Space
+    ``Box(-1, 1, (n,), float32)``: joint torques as fractions of ``tau_limits`` (``control="torque"``, the
+    default), or joint speeds as fractions of ``qd_limits`` (``control="velocity"``).
+
+    ## Observation Space
+    ``Box(float32)`` of ``cos q`` (n), ``sin q`` (n), ``qd / qd_limits`` (n), the tip, the target and ``target - tip``
+    (3 each; 2 for a planar arm), then each sphere slot's centre and radius (4 each, ``num_obstacles[1]`` slots; an
+    empty slot is zeros), then each link's clearance from the nearest sphere (n, metres, at most the reach).
+
+    ## Rewards
+    ``alive_bonus - distance_weight |target - tip| - margin_weight sum_links max(0, 1 - clearance / margin) -
+    ctrl_cost |action|^2``, less ``collision_penalty`` at a collision (defaults 1, 1, 0.5, ``margin`` 5 cm, 1e-3,
+    10): the alive bonus keeps every step's reward positive near the target, so that ending an episode on a sphere
+    never pays. ``info`` has ``distance``, ``clearance`` (the smallest link's), ``reward_dist``, ``reward_margin``,
+    ``reward_ctrl``, ``collision`` and ``is_success`` (within ``success_threshold``, 5 cm, without a collision).
+
+    ## Starting State
+    As :class:`~mr_gym.envs.ReachEnv`'s: home plus +-0.3 rad, at rest, and a target the arm can reach and hold.
+    ``reset(options={"target": xyz, "q": ..., "qd": ..., "obstacles": [[x, y, z, r], ...]})`` fixes any of them.
+
+    ## Episode End
+    Termination at a collision (``info["collision"]``, ``info["reason"]``) or if the integration became unstable;
+    truncation after 200 steps (4 s).
+
+    ## Arguments
+    ``robot`` (a name or a ``Robot``), ``num_obstacles`` (a count or ``(least, most)``), ``obstacle_radii``,
+    ``link_radius``, ``margin``, ``margin_weight``, ``alive_bonus``, ``collision_penalty``, and
+    :class:`~mr_gym.envs.ReachEnv`'s (``control``, ``sim`` or its fields, ``home``, ``distance_weight``,
+    ``ctrl_cost``, ``success_threshold``, ``render_mode``: the spheres are drawn).
+
+    ## Version History
+    * v0: initial release.
+"""
+
+
+class ReachAroundEnv(ArmEnv):
+    __doc__ = (
+        """Reach a target with a robot arm's tip around spherical obstacles, driven by joint torques.
+"""
+        + _DOC
+    )
+    task_class = ReachAroundTask
+
+
+class ReachAroundVectorEnv(ArmVectorEnv, VectorEnv):  # VectorEnv named: skrl reads direct bases
+    """The native batched form of :class:`ReachAroundEnv`."""
+
+    task_class = ReachAroundTask

@@ -1,0 +1,225 @@
+"""Reaching around obstacles (``mr/ReachAround*``): the skeleton against the Modern Robotics library's product of
+exponentials and the joint axes of the space Jacobian, the segment-point distance against brute force, each link's
+clearance in the observation against an independent computation, the reward and the collision's end, the spheres'
+placement, the ``obstacles`` reset option (checked here, fuzzed in ``tests/test_reliability.py``), the model-based
+baseline against a reacher that ignores the spheres, the planar arm, rendering.
+
+The env checkers, determinism, pickling, the vector env equal to single envs in every autoreset mode (collisions
+included) and the action fuzzing run on these ids with every other env's (``tests/test_envs.py``)."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import modern_robotics as mr
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import mr_gym
+from mr_gym.envs import baselines
+from mr_gym.envs.kernels import segment_point_distance
+from mr_gym.envs.skeleton import home_points, skeleton
+from mr_gym.envs.tasks.around import COLLISION
+from mr_gym.symbolic.robots import ROBOTS
+
+
+def _capsule_clearance(a, b, c, r_link, r_sphere, samples=20001):
+    """The oracle: the least distance from ``c`` to ``samples`` points along the segment ``a b``, less both radii."""
+    s = np.linspace(0.0, 1.0, samples)[:, None]
+    return float(np.min(np.linalg.norm(a + s * (b - a) - c, axis=1))) - r_link - r_sphere
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_the_skeleton_is_the_product_of_exponentials_on_the_joint_axes(name):
+    """Point ``i`` moves with the first ``i - 1`` exponentials (the library's ``FKinSpace`` of that partial chain),
+    lies on joint ``i``'s current axis (the space Jacobian's column ``(w, v)``: ``v + w x p = 0``, ch 5), and the last
+    point is the tool's origin."""
+    robot = ROBOTS[name]()
+    home = home_points(robot)
+    rng = np.random.default_rng(1)
+    Slist = np.asarray(robot.Slist, dtype=float)
+    for _ in range(10):
+        q = rng.uniform(robot.q_limits[:, 0], robot.q_limits[:, 1])
+        pts = skeleton(robot, q)
+        np.testing.assert_array_equal(pts[0], 0.0)
+        Js = mr.JacobianSpace(Slist, q)
+        for i in range(robot.n):
+            T0 = np.eye(4)
+            T0[:3, 3] = home[i]
+            Ti = mr.FKinSpace(T0, Slist[:, :i], q[:i]) if i else T0
+            np.testing.assert_allclose(pts[i + 1], Ti[:3, 3], atol=1e-12)
+            w, v = Js[:3, i], Js[3:, i]
+            np.testing.assert_allclose(v + np.cross(w, pts[i + 1]), 0.0, atol=1e-12)
+        np.testing.assert_allclose(pts[-1], mr.FKinSpace(robot.M, Slist, q)[:3, 3], atol=1e-12)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(-2, 2), min_size=9, max_size=9))
+def test_segment_point_distance_is_the_nearest_point_of_the_segment(xs):
+    a, b, c = (np.array(xs[k : k + 3]) for k in (0, 3, 6))
+    d, t = segment_point_distance(a, b, c)
+    assert 0.0 <= t <= 1.0
+    np.testing.assert_allclose(d, np.linalg.norm(a + t * (b - a) - c), atol=1e-12)
+    # no point of the segment is nearer (a fine sampling; the nearest one within its spacing)
+    assert d <= _capsule_clearance(a, b, c, 0.0, 0.0) + 1e-12
+    assert d >= _capsule_clearance(a, b, c, 0.0, 0.0) - np.linalg.norm(b - a) / 20000 - 1e-12
+
+
+def test_a_segment_of_no_length_is_a_point():
+    a = np.array([0.1, 0.2, 0.3])
+    d, t = segment_point_distance(a, a.copy(), np.array([0.1, 0.2, 1.3]))
+    assert t == 0.0 and d == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize(
+    ("env_id", "kwargs"), [("mr/ReachAroundPanda-v0", {}), ("mr/ReachAround-v0", {"robot": "ur5"})]
+)
+def test_the_observation_reward_and_info_are_the_clearances_and_weights(env_id, kwargs):
+    """Every field against an independent computation: the tip by the library's ``FKinSpace``, each link's clearance
+    by brute force along its capsule (the skeleton's segment), the reward from the documented weights."""
+    env = gym.make(env_id, **kwargs)
+    task = env.unwrapped.task
+    r, L = task.physics.robot, task.layout
+    rng = np.random.default_rng(0)
+    for seed in range(6):
+        obs, info = env.reset(seed=seed)
+        for _ in range(3):
+            obs, reward, term, _, info = env.step(rng.uniform(-0.3, 0.3, env.action_space.shape).astype(np.float32))
+        q = task.physics.q[0]
+        tip = mr.FKinSpace(r.M, np.asarray(r.Slist, float), q)[:3, 3]
+        np.testing.assert_allclose(obs[L["tip"]], tip, atol=1e-6)
+        np.testing.assert_allclose(obs[L["error"]], task.target[0] - tip, atol=1e-6)
+        spheres = task.spheres[0]
+        np.testing.assert_allclose(obs[L["obstacles"]], spheres.ravel(), atol=1e-6)
+        pts = skeleton(r, q)
+        expect = [min([_capsule_clearance(pts[k + 1], pts[k + 2], s[:3], task.link_radius, s[3])
+                       for s in spheres if s[3] > 0] + [task.reach]) for k in range(r.n)]  # fmt: skip
+        np.testing.assert_allclose(obs[L["clearance"]], expect, atol=1e-6)
+        d = np.linalg.norm(task.target[0] - tip)
+        margin = task.margin_weight * np.sum(np.maximum(0.0, 1.0 - np.array(expect) / task.margin))
+        a = task.physics.a[0]
+        hit = bool(min(expect) < 0)
+        want = 1.0 - d - margin - 1e-3 * a @ a - (10.0 if hit else 0.0)
+        assert reward == pytest.approx(want, abs=1e-6)
+        assert info["distance"] == pytest.approx(d, abs=1e-9) and info["clearance"] == pytest.approx(
+            min(expect), abs=1e-6
+        )
+        assert info["collision"] is hit and term is hit
+
+
+def test_a_collision_ends_the_episode_with_its_reason_single_and_vector():
+    env = gym.make("mr/ReachAroundPanda-v0")
+    task = env.unwrapped.task
+    env.reset(seed=0)
+    elbow = skeleton(task.physics.robot, task.physics.q[0])[4]
+    _, info = env.reset(seed=0, options={"obstacles": [[*elbow, 0.05]]})
+    assert info["collision"] and info["reason"] == COLLISION and not info["is_success"]
+    *_, term, trunc, info = env.step(np.zeros(7, np.float32))
+    assert term and not trunc and info["collision"] and info["reason"] == COLLISION
+    venv = gym.make_vec("mr/ReachAroundPanda-v0", num_envs=3, vectorization_mode="vector_entry_point")
+    venv.reset(seed=0)
+    vtask = venv.unwrapped.task if hasattr(venv, "unwrapped") else venv.task
+    vtask.spheres[1, 0] = [*skeleton(vtask.physics.robot, vtask.physics.q[1])[4], 0.05]
+    _, _, term, _, info = venv.step(np.zeros((3, 7), np.float32))
+    assert term.tolist() == [False, True, False]
+    assert info["collision"].tolist() == [False, True, False] and info["reason"][1] == COLLISION
+    assert info["_reason"].tolist() == [False, True, False]
+    _, _, term, _, info = venv.step(np.zeros((3, 7), np.float32))  # next-step autoreset: a new, clear episode
+    assert not term[1] and vtask.physics.t[1] == 0.0 and not info["collision"][1]
+
+
+def test_spheres_lie_between_the_start_and_the_target_clear_of_both():
+    env = gym.make("mr/ReachAroundPanda-v0")
+    task = env.unwrapped.task
+    counts = []
+    for seed in range(60):
+        _, info = env.reset(seed=seed)
+        s = task.spheres[0][task.spheres[0][:, 3] > 0]
+        counts.append(len(s))
+        q0 = task.physics.q[0]
+        tip = task.physics.model.fk(q0)[:3, 3]
+        t = task.target[0]
+        assert np.linalg.norm(t - tip) >= task.min_separation
+        assert np.all((s[:, 3] >= 0.05) & (s[:, 3] <= 0.1))
+        assert task.clearances(q0, s).min() >= task.margin and not info["collision"]
+        for c in s:  # within its radius of the segment from the tip to the target, 30-70 % of the way
+            d, u = segment_point_distance(tip, t, c[:3])
+            assert d <= c[3] + 1e-9 and 0.2 <= u <= 0.8
+            assert np.linalg.norm(c[:3] - t) >= c[3] + task.link_radius + task.margin
+            assert c[2] - c[3] >= 0.0  # above the floor
+    assert set(counts) == {1, 2, 3, 4}
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"obstacles": [0.3, 0.0, 0.4, 0.05]}, r"options\['obstacles'\] must be \(k, 4\)"),
+        ({"obstacles": [[0.3, 0.0, 0.4, 0.05]] * 5}, r"k at most 4"),
+        ({"obstacles": [[0.3, 0.0, 0.4]]}, r"options\['obstacles'\]"),
+        ({"obstacles": [[0.3, 0.0, 0.4, -0.05]]}, "radii must be positive"),
+        ({"obstacles": [[0.3, np.nan, 0.4, 0.05]]}, r"options\['obstacles'\]"),
+        ({"obstacles": [[9.0, 0.0, 0.4, 0.05]]}, "within the arm's reach"),
+    ],
+)
+def test_obstacle_options_are_checked(options, match):
+    env = gym.make("mr/ReachAroundPanda-v0")
+    with pytest.raises(ValueError, match=match):
+        env.reset(seed=0, options=options)
+
+
+def test_obstacle_options_place_the_spheres_and_none_is_allowed():
+    env = gym.make("mr/ReachAroundPanda-v0")
+    task = env.unwrapped.task
+    env.reset(seed=0, options={"obstacles": [[0.5, 0.5, 0.8, 0.06]], "target": [0.4, 0.1, 0.5]})
+    np.testing.assert_array_equal(task.spheres[0], [[0.5, 0.5, 0.8, 0.06]] + [[0.0] * 4] * 3)
+    np.testing.assert_array_equal(task.target[0], [0.4, 0.1, 0.5])
+    _, info = env.reset(seed=0, options={"obstacles": np.zeros((0, 4))})
+    assert np.all(task.spheres[0] == 0) and info["clearance"] == pytest.approx(task.reach)
+
+
+def _outcomes(policy_class, seeds):
+    """``(successes, collisions)`` of ``policy_class`` on the seeded episodes of ``mr/ReachAroundPanda-v0``."""
+    env = gym.make("mr/ReachAroundPanda-v0")
+    pol = policy_class(env)
+    wins = hits = 0
+    for seed in seeds:
+        obs, _ = env.reset(seed=seed)
+        done = False
+        while not done:
+            obs, _, term, trunc, info = env.step(pol(obs))
+            done = term or trunc
+        wins += info["is_success"]
+        hits += info["collision"]
+    return wins, hits
+
+
+def test_the_baseline_goes_round_where_plain_resolved_rate_collides():
+    """The null-space avoider against the same resolved-rate reacher without the spheres (its parent) on the same
+    seeded episodes: the plain one collides in several; the avoider in none, and it mostly succeeds (its rate on 100
+    episodes is in the tasks benchmark)."""
+    seeds = range(100, 110)
+    wins, hits = _outcomes(baselines.ObstacleAvoider, seeds)
+    plain_wins, plain_hits = _outcomes(baselines.ResolvedRateReacher, seeds)
+    assert hits == 0 and wins >= 8 and plain_hits >= 3 and plain_wins < wins, (wins, hits, plain_wins, plain_hits)
+
+
+def test_a_planar_arm_reaches_around_discs_in_its_plane():
+    env = gym.make("mr/ReachAround-v0", robot="planar_2r", robot_kwargs={"gravity": mr_gym.registry.TABLE})
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(env.unwrapped, skip_render_check=True)
+    task = env.unwrapped.task
+    obs, _ = env.reset(seed=3)
+    assert obs.shape == task.single_observation_space.shape and task.spheres[0, :, 2].tolist() == [0.0] * 4
+    assert task.layout["obstacles"].stop - task.layout["obstacles"].start == 4 * 3  # x, y, radius
+    assert task.link_radius == pytest.approx(0.04 * 2.0)
+
+
+def test_the_spheres_are_drawn():
+    env = gym.make("mr/ReachAroundPanda-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    task = env.unwrapped.task
+    with_spheres = env.render()
+    task.spheres[0] = 0.0
+    assert not np.array_equal(env.render(), with_spheres)
