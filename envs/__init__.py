@@ -5,10 +5,11 @@ imports the module before the id); ``gymnasium.make_vec("mr_gym:mr/ReachUR5-v0",
 the native batched environment.
 
 The rooms: :mod:`.physics` (a batch of arms: state, integrator, limits, threads), :mod:`.task` (the task
-base), :mod:`.tasks` (reaching, tracking, their shared sampling), :mod:`.env` (the Gymnasium single and
-vector classes around a task), :mod:`.randomization` (domain randomization: ``randomize=``), :mod:`.fused`,
-:mod:`.fused_random` and :mod:`.kernels` (the numba kernels), :mod:`.baselines`
-(model-based controllers), :mod:`.training` (SB3 training runs), :mod:`.cli` (the ``mr-gym`` command).
+base), :mod:`.tasks` (reaching, full poses, around obstacles, tracking, the swing-up, their shared sampling),
+:mod:`.env` (the Gymnasium single and vector classes around a task), :mod:`.randomization` (domain
+randomization: ``randomize=``), :mod:`.fused`, :mod:`.fused_random` and :mod:`.kernels` (the numba kernels),
+:mod:`.skeleton` (the arm's skeleton, its links as capsules), :mod:`.baselines` (model-based controllers),
+:mod:`.training` (SB3 training runs), :mod:`.cli` (the ``mr-gym`` command).
 """
 
 from __future__ import annotations
