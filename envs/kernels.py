@@ -286,13 +286,14 @@ def sphere_clearance(pts, centre, r, radius):
 
 
 @njit(cache=True, nogil=True)
-def place_spheres(S, home, q0, qt, target, dims, draws, radii, radius, margin, floor, count, out):
+def place_spheres(S, home, q0, qt, target, dims, draws, radii, radius, margin, reach, floor, count, out):
     """Up to ``count`` spheres into ``out`` (slots, 4; the rows not placed left 0) from the uniform ``draws``
     (tries, 2 + len(dims)) in [0, 1): each try's radius ``radii[0] + (radii[1] - radii[0]) draws[0]``, its centre
     ``tip + u (target - tip) + r w`` on the way from the tip at ``q0`` to ``target`` (``u = 0.3 + 0.4 draws[1]``; ``w``
     the rest of the draws mapped into the unit ball), kept if it clears by ``margin`` the arm at ``q0`` and at ``qt``
     (if it is finite), the target by ``radius + margin`` (the tool's capsule there) and the height ``floor``
-    (``-inf``: none). Returns the count placed."""
+    (``-inf``: none), its centre within ``reach`` of the origin (the observation's bounds). Returns the count
+    placed."""
     n = S.shape[1]
     k = dims.shape[0]
     work = np.empty((3, 4, 4))
@@ -315,12 +316,14 @@ def place_spheres(S, home, q0, qt, target, dims, draws, radii, radius, margin, f
             w2 += w * w
         scale = r / max(1.0, math.sqrt(w2))
         d2 = 0.0
+        c2 = 0.0
         for i in range(k):
             tip = p0[n + 1, dims[i]]
             c[dims[i]] = tip + u * (target[i] - tip) + scale * (2.0 * draws[t, 2 + i] - 1.0)
             e = c[dims[i]] - target[i]
             d2 += e * e
-        if c[2] - r < floor or math.sqrt(d2) < r + radius + margin:
+            c2 += c[dims[i]] * c[dims[i]]
+        if c[2] - r < floor or math.sqrt(d2) < r + radius + margin or math.sqrt(c2) > reach:
             continue
         if sphere_clearance(p0, c, r, radius) < margin:
             continue

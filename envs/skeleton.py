@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mr_gym.symbolic.checks import check_vector
 from mr_gym.symbolic.robots import Robot
 
 from .kernels import link_clearances, skeleton_into
@@ -39,6 +40,7 @@ def skeleton(robot: Robot, q, home=None) -> np.ndarray:
     """The skeleton at configuration ``q`` (n,): ``(n + 2, 3)``, the base's origin, each joint's axis point, the
     tool's origin (:func:`~mr_gym.envs.kernels.skeleton_into`; ``home``: :func:`home_points`, computed if None)."""
     home = home_points(robot) if home is None else home
+    q = check_vector("q", q, (robot.n,))  # the kernel reads n angles: no fewer
     pts = np.empty((robot.n + 2, 3))
     skeleton_into(np.ascontiguousarray(robot.Slist, dtype=float), np.ascontiguousarray(home, dtype=float),
                   np.ascontiguousarray(q, dtype=float), pts, np.empty((3, 4, 4)))  # fmt: skip
@@ -50,6 +52,9 @@ def clearances(robot: Robot, q, spheres, radius: float, cap: float = np.inf, hom
     from its capsule's axis to the sphere's centre less the capsule's ``radius`` and the sphere's, negative where
     they overlap, at most ``cap`` (:func:`~mr_gym.envs.kernels.link_clearances`)."""
     out = np.empty(robot.n)
-    link_clearances(skeleton(robot, q, home), np.ascontiguousarray(spheres, dtype=float).reshape(-1, 4),
+    spheres = np.asarray(spheres, dtype=float)
+    if spheres.ndim != 2 or spheres.shape[1] != 4:
+        raise ValueError(f"spheres must be (K, 4) rows of a centre (x, y, z) and a radius; got shape {spheres.shape}")
+    link_clearances(skeleton(robot, q, home), np.ascontiguousarray(spheres),
                     float(radius), float(cap), out)  # fmt: skip
     return out

@@ -115,8 +115,13 @@ def test_a_collision_ends_the_episode_with_its_reason_single_and_vector():
     elbow = skeleton(task.physics.robot, task.physics.q[0])[4]
     _, info = env.reset(seed=0, options={"obstacles": [[*elbow, 0.05]]})
     assert info["collision"] and info["reason"] == COLLISION and not info["is_success"]
-    *_, term, trunc, info = env.step(np.zeros(7, np.float32))
+    _, reward, term, trunc, info = env.step(np.zeros(7, np.float32))
     assert term and not trunc and info["collision"] and info["reason"] == COLLISION
+    assert info["clearance"] < 0 and reward == pytest.approx(
+        1.0 + info["reward_dist"] + info["reward_margin"] + info["reward_ctrl"] - task.collision_penalty, abs=1e-12
+    )
+    # the penalty is the documented 10, and the margin term counts each link once inside 5 cm
+    assert task.collision_penalty == 10.0 and info["reward_margin"] <= -0.5 * (1.0 - info["clearance"] / 0.05)
     venv = gym.make_vec("mr/ReachAroundPanda-v0", num_envs=3, vectorization_mode="vector_entry_point")
     venv.reset(seed=0)
     vtask = venv.unwrapped.task if hasattr(venv, "unwrapped") else venv.task
@@ -160,6 +165,8 @@ def test_spheres_lie_between_the_start_and_the_target_clear_of_both():
         ({"obstacles": [[0.3, 0.0, 0.4, -0.05]]}, "radii must be positive"),
         ({"obstacles": [[0.3, np.nan, 0.4, 0.05]]}, r"options\['obstacles'\]"),
         ({"obstacles": [[9.0, 0.0, 0.4, 0.05]]}, "within the arm's reach"),
+        ({"obstacles": [[0.3, 0.0], [0.4]]}, r"options\['obstacles'\] must be \(k, 4\)"),  # ragged
+        ({"obstacles": "ab"}, r"options\['obstacles'\] must be \(k, 4\)"),
     ],
 )
 def test_obstacle_options_are_checked(options, match):
@@ -174,8 +181,9 @@ def test_obstacle_options_place_the_spheres_and_none_is_allowed():
     env.reset(seed=0, options={"obstacles": [[0.5, 0.5, 0.8, 0.06]], "target": [0.4, 0.1, 0.5]})
     np.testing.assert_array_equal(task.spheres[0], [[0.5, 0.5, 0.8, 0.06]] + [[0.0] * 4] * 3)
     np.testing.assert_array_equal(task.target[0], [0.4, 0.1, 0.5])
-    _, info = env.reset(seed=0, options={"obstacles": np.zeros((0, 4))})
-    assert np.all(task.spheres[0] == 0) and info["clearance"] == pytest.approx(task.reach)
+    for none in (np.zeros((0, 4)), []):
+        _, info = env.reset(seed=0, options={"obstacles": none})
+        assert np.all(task.spheres[0] == 0) and info["clearance"] == pytest.approx(task.reach)
 
 
 def _outcomes(policy_class, seeds):
@@ -213,6 +221,13 @@ def test_a_planar_arm_reaches_around_discs_in_its_plane():
     obs, _ = env.reset(seed=3)
     assert obs.shape == task.single_observation_space.shape and task.spheres[0, :, 2].tolist() == [0.0] * 4
     assert task.layout["obstacles"].stop - task.layout["obstacles"].start == 4 * 3  # x, y, radius
+    np.testing.assert_allclose(obs[task.layout["obstacles"]], task.spheres[0][:, [0, 1, 3]].ravel(), atol=1e-6)
+    obs, _ = env.reset(seed=3, options={"obstacles": [[1.0, 0.5, 0.2]]})  # planar rows: x, y, r
+    np.testing.assert_array_equal(task.spheres[0, 0], [1.0, 0.5, 0.0, 0.2])
+    for seed in range(20):  # sampled centres stay within the reach: the observation's bounds
+        obs, _ = env.reset(seed=seed)
+        assert env.observation_space.contains(obs)
+        assert np.all(np.linalg.norm(task.spheres[0][:, :3], axis=1) <= task.reach)
     assert task.link_radius == pytest.approx(0.04 * 2.0)
 
 

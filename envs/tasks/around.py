@@ -76,8 +76,9 @@ class ReachAroundTask(ReachTask):
         self.link_radius = check_number("link_radius", 0.04 * scale if link_radius is None else link_radius,
                                         positive=True, most=0.25 * self.reach)  # fmt: skip
         self.margin = check_number("margin", 0.05 * scale if margin is None else margin, positive=True)
-        #: a target is drawn again (up to :attr:`TRIES` times) until it is this far from the start's tip
-        self.min_separation = 0.45 * scale
+        #: a target is drawn again (up to :attr:`TRIES` times) until it is this far from the start's tip (45 cm; for
+        #: an arm of little reach, 40 % of it)
+        self.min_separation = min(0.45 * scale, 0.4 * self.reach)
         self.spheres = np.zeros((p.num, self._slots, 4))  # each arm's spheres: centre, radius (0: no sphere)
         self._S = np.array(r.Slist, dtype=float, order="C")  # a writable C copy: the kernel's signature
         self._home_points = home_points(r)
@@ -111,11 +112,17 @@ class ReachAroundTask(ReachTask):
 
     def _checked_spheres(self, value):
         k = len(self.dims)
-        rows = np.shape(value)[0] if np.ndim(value) == 2 else -1
-        if not 0 <= rows <= self._slots:
-            raise ValueError(f"options['obstacles'] must be (k, {k + 1}) rows of a centre and a radius, k at most "
-                             f"{self._slots}; got shape {np.shape(value)}")  # fmt: skip
-        a = check_vector("options['obstacles']", value, (rows, k + 1))
+        want = f"options['obstacles'] must be (k, {k + 1}) rows of a centre and a radius, k at most {self._slots}"
+        try:
+            a = np.array(value, dtype=float)
+        except (TypeError, ValueError):  # ragged rows, or not numbers
+            raise ValueError(f"{want}; got {value!r:.120}") from None
+        if a.size == 0:
+            a = a.reshape(0, k + 1)  # no sphere: [] or an empty array
+        if a.ndim != 2 or not 0 <= a.shape[0] <= self._slots:
+            raise ValueError(f"{want}; got shape {a.shape}")
+        rows = a.shape[0]
+        a = check_vector("options['obstacles']", a, (rows, k + 1))
         R = self.reach
         if np.any(a[:, k] <= 0) or np.any(a[:, k] > 0.5 * R):
             raise ValueError(f"options['obstacles']'s radii must be positive, at most {0.5 * R:.3g}; got "
@@ -137,7 +144,7 @@ class ReachAroundTask(ReachTask):
                 where[i] = options[key]
         tip = p.model.fk(p.q[i])[self.dims, 3]
         for _ in range(self.TRIES):  # a target far enough from the start, and a sphere or more between them
-            for _ in range(self.TRIES):
+            for _ in range(1 if "target" in options else self.TRIES):
                 qt, T = self.target_configuration(rng)
                 if np.linalg.norm(T[self.dims, 3] - tip) >= self.min_separation:
                     break
@@ -173,7 +180,7 @@ class ReachAroundTask(ReachTask):
         draws = rng.random((self.TRIES * count, 2 + len(self.dims)))
         qt = np.full(self.physics.n, np.nan) if qt is None else np.asarray(qt, dtype=float)
         place_spheres(self._S, self._home_points, np.asarray(q0, dtype=float), qt, np.asarray(target, dtype=float),
-                      self._dims, draws, self.obstacle_radii, self.link_radius, self.margin,
+                      self._dims, draws, self.obstacle_radii, self.link_radius, self.margin, self.reach,
                       -np.inf if self._floor is None else 0.0, count, out)  # fmt: skip
         return out
 
@@ -235,7 +242,8 @@ _DOC = """
 
     ## Starting State
     As :class:`~mr_gym.envs.ReachEnv`'s: home plus +-0.3 rad, at rest, and a target the arm can reach and hold.
-    ``reset(options={"target": xyz, "q": ..., "qd": ..., "obstacles": [[x, y, z, r], ...]})`` fixes any of them.
+    ``reset(options={"target": xyz, "q": ..., "qd": ..., "obstacles": [[x, y, z, r], ...]})`` fixes any of them
+    (a planar arm's spheres: ``[x, y, r]``; a given target is kept, with no sphere where none fits).
 
     ## Episode End
     Termination at a collision (``info["collision"]``, ``info["reason"]``) or if the integration became unstable;
