@@ -35,7 +35,7 @@ import gymnasium as gym
 import numpy as np
 
 from mr_gym.registry import ENV_IDS
-from mr_gym.symbolic import ikin, matrix_log6, se3_to_vec, trans_inv, vec_to_so3, wrap_angles
+from mr_gym.symbolic import generalized_inverse, ikin, matrix_log6, se3_to_vec, trans_inv, vec_to_so3, wrap_angles
 
 from .kernels import segment_point_distance
 from .tasks.around import ReachAroundTask
@@ -71,6 +71,12 @@ def _computed_torque(physics, q, qd, qdd, params=None, damping=None):
     return _to_action(physics, physics.model.inverse_dynamics(q, qd, qdd, params=params) + b * qd)
 
 
+def _point_jacobian(Js, p) -> np.ndarray:
+    """The Jacobian ``(3, n)`` of the point ``p`` moving with the last link the space Jacobian ``Js`` (6, n) describes:
+    its velocity from the space twist ``(omega_s, v_s) = J_s qd`` is ``v_s + omega_s x p = v_s - [p] omega_s`` (ch 5)."""
+    return Js[3:] - vec_to_so3(p) @ Js[:3]
+
+
 def _new_target(last, target, time) -> bool:
     """Whether a reacher that last planned for ``last`` (``(target, time)``, or ``None``) meets a new episode (its
     clock went back) or a new target."""
@@ -94,7 +100,7 @@ class ResolvedRateReacher:
         p = t.model.fk(q)[:3, 3]
         Js = t.model.jacobian_space(q)
         # the tip's velocity from the space twist (omega_s, v_s) = J_s qd: p_dot = v_s + omega_s x p (ch 5)
-        return p[self.task.dims], (Js[3:] - vec_to_so3(p) @ Js[:3])[self.task.dims]  # v_s - [p] omega_s
+        return p[self.task.dims], _point_jacobian(Js, p)[self.task.dims]
 
     @staticmethod
     def _step(Jp, v, lam):
@@ -279,16 +285,16 @@ class ObstacleAvoider(ResolvedRateReacher):
         Js = t.model.jacobian_space(q)
         tip = pts[-1]
         dims = task.dims
-        Jp = (Js[3:] - vec_to_so3(tip) @ Js[:3])[dims]  # the tip's velocity v_s - [p] omega_s (ch 5)
+        Jp = _point_jacobian(Js, tip)[dims]
         near = self._near(pts, spheres)
         qd_des = self._step(Jp, self._tool_velocity(tip, task.target[0], near, t.n - 1), self.lam)
-        N = np.eye(t.n) - np.linalg.pinv(Jp) @ Jp  # the null space of the tip's Jacobian (ch 6)
+        N = np.eye(t.n) - generalized_inverse(Jp) @ Jp  # the null space of the tip's Jacobian (ch 6.2)
         push, worst = np.zeros(t.n), None
         for k, clear, nrm, x in near:
             if k == t.n - 1:
                 continue
             a = np.zeros(t.n)  # n^T J_x: the link point's speed away from the sphere per joint speed
-            a[: k + 1] = nrm @ (Js[3:] - vec_to_so3(x) @ Js[:3])[:, : k + 1]  # link k + 1: joints 1 .. k + 1
+            a[: k + 1] = nrm @ _point_jacobian(Js, x)[:, : k + 1]  # link k + 1 moves with joints 1 .. k + 1
             push += self.k_null * (1.0 - clear / self.influence) * a
             if worst is None or clear < worst[0]:
                 worst = (clear, a)
