@@ -19,7 +19,8 @@
 - :class:`PlannedReacher`: an iLQR plan of the whole reach through the env's own physics (the exact derivatives of
   its step, :mod:`mr_gym.symbolic.control`), tracked with the plan's feedback gains.
 - :class:`SwingUpController`: an underactuated arm's swing-up: energy pumping as the first guess of an iLQR plan to
-  upright through the env's physics, tracked, then the LQR of the step linearized at upright catches and holds it.
+  upright through the env's physics, tracked and replanned on a receding horizon from the measured state, then the
+  LQR of the step linearized at upright catches and holds it.
 - :class:`RandomPolicy`: uniform actions, the floor any learner must beat.
 
 ``python -m mr_gym.envs.baselines`` evaluates all three on every registered env over
@@ -364,7 +365,7 @@ class PlannedReacher:
         self._k = 0
         self._planned_for = None
 
-    def _new_plan(self, q, qd, target):
+    def make_plan(self, q, qd, target):
         from mr_gym.symbolic.control import PoseCost, ilqr
 
         t = self.task.physics
@@ -380,7 +381,7 @@ class PlannedReacher:
         q, qd = t.q[0], t.qd[0]
         target = task.target[0]
         if _new_target(self._planned_for, target, t.t[0]):  # a new episode (or a new target): plan it
-            self.plan, self._k = self._new_plan(q.copy(), qd.copy(), target), 0
+            self.plan, self._k = self.make_plan(q.copy(), qd.copy(), target), 0
         self._planned_for = (target.copy(), t.t[0])
         p, k = self.plan, self._k
         self._k += 1
@@ -398,22 +399,38 @@ class SwingUpController:
        drives it toward the upright's ``E_up``. Rolled out through the model's own step from the episode's start,
        it is the initial guess of
     2. **an iLQR plan** (:func:`mr_gym.symbolic.control.ilqr`) to the upright state (:class:`~mr_gym.symbolic.control.
-       StateCost`, the angles the short way round) over ``horizon`` steps of the env's physics, the passive joint's
-       torque limit 0, tracked with its feedback gains;
-    3. **an LQR catch**: the discrete LQR of the step linearized at upright (``model.step_derivatives``, the actuated
-       columns of ``B``; :func:`~mr_gym.symbolic.control.lqr`) takes over inside its region (every joint within
-       ``catch`` rad of upright, every speed within ``4 catch`` rad/s) and after the plan, and holds the arm.
+       StateCost`, the angles the short way round) by step ``deadline`` of the env's physics, the passive joint's
+       torque limit 0, tracked with its feedback gains (a time-varying LQR about the plan);
+    3. **replanned on a receding horizon** (model-predictive control): every ``replan`` steps, a new plan from the
+       measured state over ``max(deadline - k, min_horizon)`` steps, warm-started with the rest of the last one. A
+       single plan of a weak arm's swing-up ends some tenths of a radian off upright, outside the Acrobot's LQR basin
+       (its 4 N m elbow holds it from about 0.05 rad); each replan starts where the arm is and optimises on, so the
+       arm arrives, and past the deadline the plans over ``min_horizon`` steps balance it. ``iterations``: the
+       first plan's and each replan's most iLQR iterations;
+    4. **an LQR catch**: the discrete LQR of the step linearized at upright (``model.step_derivatives``, the actuated
+       columns of ``B``; :func:`~mr_gym.symbolic.control.lqr`) takes over inside its basin (every joint within
+       ``catch`` rad of upright, every speed within ``4 catch`` rad/s) and holds the arm without planning.
     """
 
-    def __init__(self, env, horizon: int = 250, k_energy: float = 0.05, catch: float = 0.3, r: float = 1.0,
-                 w_speed: float = 1.0):  # fmt: skip
+    def __init__(self, env, deadline: int = 250, replan: int = 10, min_horizon: int = 100, k_energy: float = 0.05,
+                 catch: float = 0.03, r: float = 1.0, w_speed: float = 0.1, iterations: tuple = (300, 50)):  # fmt: skip
         from mr_gym.symbolic.control import StateCost, lqr
 
         self.task = task = env.unwrapped.task
         t = task.physics
         if t.actuated.all():
             raise ValueError("SwingUpController is for an underactuated arm (actuated= with a passive joint)")
-        self.horizon, self.k_energy, self.catch = int(horizon), float(k_energy), float(catch)
+        for name, v in (("deadline", deadline), ("replan", replan), ("min_horizon", min_horizon)):
+            if int(v) != v or v < 1:
+                raise ValueError(f"{name} must be a positive integer; got {v!r}")
+        self.deadline, self.replan, self.min_horizon = int(deadline), int(replan), int(min_horizon)
+        its = np.asarray(iterations)
+        if its.shape != (2,) or not np.issubdtype(its.dtype, np.integer) or np.any(its < 1):
+            raise ValueError(
+                f"iterations must be two positive integers (the first plan's, a replan's); got {iterations!r}"
+            )
+        self.iterations = (int(its[0]), int(its[1]))
+        self.k_energy, self.catch = float(k_energy), float(catch)
         n, z = t.n, np.zeros(t.n)
         self.limits = np.where(t.actuated, t.tau_limits, 0.0)
         self.goal = np.concatenate([task.upright, z])
@@ -428,43 +445,60 @@ class SwingUpController:
         A, B = t.model.step_derivatives(task.upright, z, z, t.dt, t.substeps, t.sim.integrator, damping=t.sim.damping)
         self.K, self.P = lqr(A, B[:, t.actuated], np.diag([10.0] * n + [1.0] * n), r * np.eye(t.m))
         self.E_up = float(t.model.potential_energy(task.upright))
-        self.plan = None
-        self._k = 0
+        self.plan = None  # the plan being tracked, made at step self._k0 of the episode
+        self.plans = 0  # the plans made this episode
+        self._k = self._k0 = 0  # the episode's step, and the current plan's first
         self._t = np.inf
 
-    def energy_pumping(self, q, qd) -> np.ndarray:
-        """The torques ``(horizon, n)`` of energy pumping from ``(q, qd)``, rolled out through the env's step."""
+    def energy_pumping(self, q, qd, steps: int | None = None) -> np.ndarray:
+        """The torques ``(steps, n)`` (default ``deadline``) of energy pumping from ``(q, qd)``, rolled out through
+        the env's step."""
         t = self.task.physics
-        m, U = t.model, np.zeros((self.horizon, t.n))
+        m, U = t.model, np.zeros((self.deadline if steps is None else int(steps), t.n))
         q, qd = np.array(q, dtype=float), np.array(qd, dtype=float)
-        for k in range(self.horizon):
+        for k in range(len(U)):
             E = float(m.kinetic_energy(q, qd) + m.potential_energy(q))
             U[k] = np.clip(self.k_energy * (self.E_up - E) * qd, -self.limits, self.limits)
             m.step(q, qd, U[k], t.dt, t.substeps, t.sim.integrator, inplace=True, damping=t.sim.damping)
         return U
 
-    def _new_plan(self, q, qd):
+    def make_plan(self, q, qd, tau_init, iterations: int):
+        """An iLQR plan (:func:`~mr_gym.symbolic.control.ilqr`) from ``(q, qd)`` over ``len(tau_init)`` steps of
+        the env's physics, starting from the torques ``tau_init``, within the torque limits (the passive joint's 0)."""
         from mr_gym.symbolic.control import ilqr
 
         t = self.task.physics
-        return ilqr(t.model, q, qd, self.cost, self.horizon, t.dt, tau_init=self.energy_pumping(q, qd),
-                    tau_limits=self.limits, substeps=t.substeps, method=t.sim.integrator, damping=t.sim.damping,
-                    iterations=300)  # fmt: skip
+        self.plans += 1
+        return ilqr(t.model, q, qd, self.cost, len(tau_init), t.dt, tau_init=tau_init, tau_limits=self.limits,
+                    substeps=t.substeps, method=t.sim.integrator, damping=t.sim.damping,
+                    iterations=iterations)  # fmt: skip
+
+    def in_basin(self, e) -> bool:
+        """Whether the state error ``e`` (``x - upright``, wrapped) lies in the LQR catch's region."""
+        n = self.task.physics.n
+        return bool(np.abs(e[:n]).max() < self.catch and np.abs(e[n:]).max() < 4 * self.catch)
 
     def __call__(self, obs=None):
         t = self.task.physics
-        if t.t[0] <= self._t:  # a new episode: plan it
-            self.plan, self._k = self._new_plan(t.q[0].copy(), t.qd[0].copy()), 0
+        q, qd = t.q[0].copy(), t.qd[0].copy()
+        if t.t[0] <= self._t:  # a new episode: plan it from the energy pumping's rollout
+            self._k = self._k0 = self.plans = 0
+            self.plan = self.make_plan(q, qd, self.energy_pumping(q, qd), self.iterations[0])
         self._t = t.t[0]
-        x = np.concatenate([t.q[0], t.qd[0]])
-        e = self.cost.error(x)
         k = self._k
         self._k += 1
-        if k >= self.horizon or (np.abs(e[: t.n]).max() < self.catch and np.abs(e[t.n :]).max() < 4 * self.catch):
+        e = self.cost.error(np.concatenate([q, qd]))
+        if self.in_basin(e):
             u = -self.K @ e
         else:
+            j = k - self._k0
+            if j >= self.replan or j >= len(self.plan.tau):  # replan from here, warm-started by the rest
+                h = max(self.deadline - k, self.min_horizon)
+                rest = self.plan.tau[j:]
+                U = np.vstack([rest, np.zeros((max(0, h - len(rest)), t.n))])[:h]
+                self.plan, self._k0, j = self.make_plan(q, qd, U, self.iterations[1]), k, 0
             p = self.plan
-            u = (p.tau[k] + p.K[k] @ (e - self.cost.error(np.concatenate([p.q[k], p.qd[k]]))))[t.actuated]
+            u = (p.tau[j] + p.K[j] @ (e - self.cost.error(np.concatenate([p.q[j], p.qd[j]]))))[t.actuated]
         return np.clip(u / t.tau_limits[t.actuated], -1.0, 1.0).astype(np.float32)
 
 

@@ -313,10 +313,7 @@ def test_goal_env_compute_reward_is_vectorised_and_matches_step():
 
 
 #: the ids whose baseline does not solve every episode yet, and why (a strict xfail: it fails the suite once fixed)
-UNSOLVED = {
-    "mr/AcrobotSwingUp-v0": "the Acrobot's LQR catch: with a 4 N m elbow its basin at upright is under 0.05 rad, "
-    "and the plan's own gains do not hold it either (docs/environments.md)",
-}
+UNSOLVED: dict[str, str] = {}
 
 
 #: the ids whose baseline's rate is measured rather than required to be 100 % (issue 23 asks for it "whatever it

@@ -117,16 +117,38 @@ def test_the_plan_keeps_the_passive_torque_zero_and_the_lqr_holds_the_pendubot()
     assert np.abs(pol.plan.tau[:, 0]).max() <= SWING_LIMITS[0] + 1e-12
     task = env.unwrapped.task
     env.reset(seed=0, options={"q": task.upright + np.array([0.1, -0.1])})
-    pol._k = pol.horizon  # past the plan: the LQR alone
-    pol._t = task.physics.t[0]
+    pol.catch = 0.3  # the Pendubot's basin is wide: its LQR alone holds it from 0.1 rad
     for _ in range(200):
         *_, info = env.step(pol())
     assert info["upright_error"] < 1e-3
 
 
-def test_the_pendubot_baseline_swings_up():
-    res = baselines.evaluate("mr/PendubotSwingUp-v0", baselines.baseline_for, episodes=5)
-    assert res["success_rate"] == 1.0, res
+def test_the_acrobot_is_caught_by_replanning_where_one_plan_falls_short():
+    """One iLQR plan of the Acrobot's swing-up (its 4 N m elbow) ends some tenths of a radian off upright, outside
+    its LQR's basin of about 0.05 rad; replanning every ``replan`` steps from the measured state gets it up and
+    holds it for the 2 s."""
+    env = gym.make("mr/AcrobotSwingUp-v0")
+    env.reset(seed=1)
+    t = env.unwrapped.task.physics
+    once = baselines.SwingUpController(env)
+    plan = once.make_plan(t.q[0], t.qd[0], once.energy_pumping(t.q[0], t.qd[0]), once.iterations[0])
+    end = once.cost.error(np.concatenate([plan.q[-1], plan.qd[-1]]))
+    assert not once.in_basin(end) and np.abs(end[:2]).max() > 0.05
+    pol = baselines.SwingUpController(env)
+    done = False
+    while not done:
+        *_, term, trunc, info = env.step(pol())
+        done = term or trunc
+    assert info["is_success"] and pol.plans > 10, (info, pol.plans)
+    np.testing.assert_array_equal(pol.plan.tau[:, 0], 0.0)  # the shoulder is passive in every plan
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [({"deadline": 0}, "deadline must be a positive integer"),
+                                              ({"replan": 2.5}, "replan must be a positive integer"),
+                                              ({"iterations": 50}, "iterations must be two positive integers")])  # fmt: skip
+def test_swing_up_controller_refuses_bad_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        baselines.SwingUpController(gym.make("mr/AcrobotSwingUp-v0"), **kwargs)
 
 
 def test_state_cost_gradients_are_its_finite_differences():
@@ -163,7 +185,7 @@ def test_ilqr_with_a_passive_joint_swings_the_pendubot_up():
     t = task.physics
     env.reset(seed=2)
     pol = baselines.SwingUpController(env)
-    res = ilqr(t.model, t.q[0], t.qd[0], pol.cost, 250, t.dt, tau_init=pol.energy_pumping(t.q[0], t.qd[0]),
+    res = ilqr(t.model, t.q[0], t.qd[0], pol.cost, 250, t.dt, tau_init=pol.energy_pumping(t.q[0], t.qd[0], 250),
                tau_limits=[SWING_LIMITS[0], 0.0], substeps=t.substeps, damping=t.sim.damping)  # fmt: skip
     np.testing.assert_array_equal(res.tau[:, 1], 0.0)
     assert np.abs(pol.cost.error(np.concatenate([res.q[-1], res.qd[-1]]))[:2]).max() < 0.1
