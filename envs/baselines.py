@@ -37,6 +37,7 @@ import numpy as np
 
 from mr_gym.registry import ENV_IDS
 from mr_gym.symbolic import generalized_inverse, ikin, matrix_log6, se3_to_vec, trans_inv, vec_to_so3, wrap_angles
+from mr_gym.symbolic.checks import check_count
 
 from .kernels import segment_point_distance
 from .tasks.around import ReachAroundTask
@@ -420,16 +421,13 @@ class SwingUpController:
         t = task.physics
         if t.actuated.all():
             raise ValueError("SwingUpController is for an underactuated arm (actuated= with a passive joint)")
-        for name, v in (("deadline", deadline), ("replan", replan), ("min_horizon", min_horizon)):
-            if int(v) != v or v < 1:
-                raise ValueError(f"{name} must be a positive integer; got {v!r}")
-        self.deadline, self.replan, self.min_horizon = int(deadline), int(replan), int(min_horizon)
-        its = np.asarray(iterations)
-        if its.shape != (2,) or not np.issubdtype(its.dtype, np.integer) or np.any(its < 1):
-            raise ValueError(
-                f"iterations must be two positive integers (the first plan's, a replan's); got {iterations!r}"
-            )
-        self.iterations = (int(its[0]), int(its[1]))
+        self.deadline, self.replan, self.min_horizon = (
+            check_count(name, v)
+            for name, v in (("deadline", deadline), ("replan", replan), ("min_horizon", min_horizon))
+        )
+        if np.shape(iterations) != (2,):
+            raise ValueError(f"iterations must be two whole numbers (the first plan's, a replan's); got {iterations!r}")
+        self.iterations = tuple(check_count(f"iterations[{i}]", v) for i, v in enumerate(iterations))
         self.k_energy, self.catch = float(k_energy), float(catch)
         n, z = t.n, np.zeros(t.n)
         self.limits = np.where(t.actuated, t.tau_limits, 0.0)

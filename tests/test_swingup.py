@@ -143,9 +143,10 @@ def test_the_acrobot_is_caught_by_replanning_where_one_plan_falls_short():
     np.testing.assert_array_equal(pol.plan.tau[:, 0], 0.0)  # the shoulder is passive in every plan
 
 
-@pytest.mark.parametrize(("kwargs", "match"), [({"deadline": 0}, "deadline must be a positive integer"),
-                                              ({"replan": 2.5}, "replan must be a positive integer"),
-                                              ({"iterations": 50}, "iterations must be two positive integers")])  # fmt: skip
+@pytest.mark.parametrize(("kwargs", "match"), [({"deadline": 0}, "deadline must be a whole number >= 1"),
+                                              ({"replan": 2.5}, "replan must be a whole number >= 1"),
+                                              ({"iterations": 50}, "iterations must be two whole numbers"),
+                                              ({"iterations": (300, 0)}, r"iterations\[1\] must be a whole number")])  # fmt: skip
 def test_swing_up_controller_refuses_bad_arguments(kwargs, match):
     with pytest.raises(ValueError, match=match):
         baselines.SwingUpController(gym.make("mr/AcrobotSwingUp-v0"), **kwargs)
