@@ -220,6 +220,13 @@ class ArmPhysics:
         self._kernel_of[name] = kernel
         return choice
 
+    def serial_kernel(self, name: str):
+        """The one-thread build of :attr:`thread_choices` ``[name]``'s kernel (``<kernel>_serial``), for a few rows
+        (the arms a reset restarts) where a whole-batch pass would be wasted."""
+        kernel = self._kernel_of[name]
+        kernels = self.fused_random if kernel.endswith("_random") else self.fused
+        return kernels[f"{kernel}_serial"]
+
     def _choices_file(self) -> Path:
         return self.fused.path.with_suffix(".threads.json")
 

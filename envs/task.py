@@ -2,7 +2,8 @@
 
 A task (:class:`ArmTask`) owns the physics of its batch of arms (:class:`~mr_gym.envs.physics.ArmPhysics`)
 and adds what the task is: how each episode starts (:meth:`ArmTask.sample`), the observations and rewards
-(:meth:`ArmTask.compute`, in fused kernels writing into preallocated buffers) and the ``reset`` options it
+(:meth:`ArmTask.compute`, in fused kernels writing into preallocated buffers: a whole batch at a step, only the
+restarted arms' rows at a reset of a few) and the ``reset`` options it
 takes. The tasks themselves are in :mod:`mr_gym.envs.tasks`; the Gymnasium classes around a task are in
 :mod:`mr_gym.envs.env`. A randomized task (``randomize=``, :mod:`mr_gym.envs.randomization`) draws each arm's
 parameters at its reset, after the task's own draws, and adds each arm's observation noise after :meth:`compute`
@@ -20,7 +21,11 @@ from mr_gym.symbolic.checks import check_number, check_vector
 from .kernels import add_noise
 from .physics import UNSTABLE, ArmPhysics
 
-__all__ = ["ArmTask"]
+__all__ = ["ROW_PASS_FRACTION", "ArmTask"]
+
+#: a reset recomputes only the restarted arms' rows while they are at most one in this many of the batch; more, and
+#: one pass over the whole batch is cheaper than a kernel call per row
+ROW_PASS_FRACTION = 8
 
 
 class ArmTask:
@@ -29,7 +34,7 @@ class ArmTask:
     Physics arguments (``robot``, ``control``, ``sim`` or its fields, ``gravity_compensation``,
     ``robot_kwargs``, ``threads``, ``randomize``, ``actuated``) go to :class:`~mr_gym.envs.physics.ArmPhysics`. Subclasses set
     ``layout`` (an :class:`~mr_gym.envs.layout.ObsLayout`), ``single_observation_space`` and ``info_keys``, and
-    implement :meth:`sample` and :meth:`compute`.
+    implement :meth:`sample` and :meth:`observe_args` (the observe kernel's arguments).
     """
 
     name = "arm"
@@ -55,9 +60,31 @@ class ArmTask:
         """Start arm ``i``'s episode: its state and the task's own (target, reference), with ``options`` applied."""
         raise NotImplementedError
 
-    def compute(self) -> None:
-        """Fill ``self.obs`` and ``self.out`` (reward, info columns, success) from the state and the last action."""
+    def observe_args(self, rows: slice = slice(None)) -> tuple:
+        """The observe kernel's arguments, in its order, with every per-arm array cut to ``rows`` (a slice: views,
+        so the kernel writes into ``obs`` and ``out`` themselves)."""
         raise NotImplementedError
+
+    def observe_kernels(self) -> tuple:
+        """``(whole batch, one row)``: the observe kernel on the threads chosen for it, and its one-thread build."""
+        p = self.physics
+        return p.thread_choices["observe"], p.serial_kernel("observe")
+
+    def compute(self, rows=None) -> None:
+        """Fill ``self.obs`` and ``self.out`` (reward, info columns, success) from the state and the last action:
+        of every arm, or only of ``rows`` (indices). A few rows (at most one in :data:`ROW_PASS_FRACTION` of the
+        batch: the arms a step's autoreset restarts) go one by one through the one-thread kernel, so a reset does
+        not pay for a second pass over the whole batch (the clearance pass of ``ReachAround``, say)."""
+        whole, one = self.observe_kernels()
+        for r in self.passes(rows):
+            (whole if r == slice(None) else one)(*self.observe_args(r))
+
+    def passes(self, rows) -> list:
+        """The slices :meth:`compute` goes over (and the noise, and a subclass's own columns after it): the whole
+        batch, or each of a few ``rows``."""
+        if rows is None or len(rows) * ROW_PASS_FRACTION > self.physics.num:
+            return [slice(None)]
+        return [slice(i, i + 1) for i in rows]
 
     def render_targets(self, i: int) -> dict:
         """What the renderer draws beside arm ``i`` (``"target"`` point, ``"reference"`` configuration)."""
@@ -78,12 +105,13 @@ class ArmTask:
         serves its observations otherwise (a ``Dict``)."""
         return self.single_observation_space
 
-    def _add_noise(self) -> None:
-        """Each arm's observation noise (drawn by the step kernel, or at its reset) added to ``obs``, clipped into
-        the observation space."""
+    def _add_noise(self, rows=None) -> None:
+        """Each arm's observation noise (drawn by the step kernel, or at its reset) added to ``obs`` (of ``rows``
+        only, if given: the others hold theirs already), clipped into the observation space."""
         d = self.physics.draws
         if d is not None and d.spec.obs_noise > 0:
-            add_noise(self.obs, d.noise, self._obs_low, self._obs_high)
+            for r in self.passes(rows):
+                add_noise(self.obs[r], d.noise[r], self._obs_low, self._obs_high)
 
     def checked_home(self, home):
         """The task's ``home=`` argument: ``None`` (the robot's own home), or ``n`` finite joint values with the
@@ -139,8 +167,9 @@ class ArmTask:
             self.sample(i, rngs[i], options)
         if self.physics.draws is not None:
             self.physics.draws.draw(idx, rngs)
-        self.compute()
-        self._add_noise()
+        idx = np.asarray(idx, dtype=np.int64).reshape(-1)
+        self.compute(idx)
+        self._add_noise(idx)
 
     def step(self, action):
         """Advance, then ``(reward (B,), terminated (B,))``; the observations are in ``self.obs``."""

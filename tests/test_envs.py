@@ -115,6 +115,76 @@ def test_vector_env_equals_single_envs(env_id, mode):
     assert finals == (3 if mode is AutoresetMode.SAME_STEP else 0)  # every sub-env truncated at steps 12, 24, 36
 
 
+def _staggered_rollout(env, steps=24):
+    """A seeded rollout of a 32-arm vector env in which a few arms at a time restart: 3 by ``reset_mask`` at steps
+    4, 9 and 14, each then truncated (10-step episodes) a few at a time, in the env's autoreset mode."""
+    rng = np.random.default_rng(5)
+    out = [env.reset(seed=0)]
+    for t in range(steps):
+        if t in (4, 9, 14):
+            mask = np.zeros(env.num_envs, bool)
+            mask[rng.choice(env.num_envs, 3, replace=False)] = True
+            out.append(env.reset(seed=100 + t, options={"reset_mask": mask}))
+        out.append(env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32)))
+    return out
+
+
+#: the randomization the few-arm reset is checked under too: observation noise (added to the reset rows only) and
+#: drawn masses
+NOISY = {"obs_noise": 0.01, "mass_scale": [0.8, 1.2]}
+
+
+@pytest.mark.parametrize(
+    "env_id, randomize",
+    [(i, None) for i in IDS]
+    + [(i, NOISY) for i in ("mr/ReachUR5-v0", "mr/GoalPoseReachUR5-v0", "mr/ReachAroundPanda-v0")],
+)
+def test_a_reset_of_a_few_arms_computes_only_their_rows(env_id, randomize, monkeypatch):
+    """A reset of a few arms (at most one in ``ROW_PASS_FRACTION`` of the batch) computes only their rows, one by
+    one through the one-thread kernel: bit for bit what one pass over the whole batch gives (observations, noise
+    included, rewards, flags and infos, final observations too), across staggered resets and autoresets."""
+    from mr_gym.envs import task as task_module
+
+    kw = {"randomize": randomize} if randomize else {}
+
+    def make():
+        return gym.make_vec(env_id, num_envs=32, max_episode_steps=10, autoreset_mode="SAME_STEP", **kw)
+
+    rows = make()
+    task = rows.unwrapped.task
+    assert task.passes(np.array([3, 7, 9])) == [slice(3, 4), slice(7, 8), slice(9, 10)]
+    assert task.passes(np.arange(5)) == [slice(None)] and task.passes(None) == [slice(None)]
+    batch, one = task.observe_kernels()
+    per_row = []  # the arms each one-row call saw
+    task.observe_kernels = lambda: (batch, lambda *args: (per_row.append(args[0].shape[0]), one(*args)))
+    fast = _staggered_rollout(rows)
+    assert per_row and set(per_row) == {1}, per_row
+    monkeypatch.setattr(task_module, "ROW_PASS_FRACTION", 10**9)  # every reset: one pass over the whole batch
+    whole = _staggered_rollout(make())
+    assert len(fast) == len(whole)
+    for a, b in zip(fast, whole):
+        for x, y in zip(a[:-1], b[:-1]):
+            np.testing.assert_array_equal(_flat(x), _flat(y))
+        _assert_infos_equal(a[-1], b[-1])
+
+
+def _assert_infos_equal(a: dict, b: dict):
+    """Two vector infos equal key for key (nested dicts likewise; the final observations entry by entry)."""
+    assert a.keys() == b.keys()
+    for k in a:
+        if isinstance(a[k], dict):
+            _assert_infos_equal(a[k], b[k])
+        elif k == "final_obs":
+            for x, y in zip(a[k], b[k]):
+                assert (x is None) == (y is None)
+                if x is not None:
+                    np.testing.assert_array_equal(_flat(x), _flat(y))
+        elif k == "final_info":
+            _assert_infos_equal(a[k], b[k])
+        else:
+            np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+
+
 @pytest.mark.parametrize("env_id", ["mr/Reach2R-v0", "mr/PoseReachUR5-v0", "mr/PendubotSwingUp-v0"])
 def test_vector_env_with_autoreset_disabled_resets_by_mask(env_id):
     n, T = 3, 5
@@ -320,13 +390,17 @@ UNSOLVED: dict[str, str] = {}
 #: is"), each with the least it must keep: the obstacle avoider stalls in a few episodes (docs/environments.md)
 PARTLY_SOLVED = {"mr/ReachAroundPanda-v0": 0.8}
 
+#: the ids whose baseline plans as it goes (about 4 s an episode: the Acrobot's replanning iLQR) run fewer episodes
+#: here; the tasks benchmark holds every baseline to 100 episodes (benchmarks/RESULTS.md)
+FEWER_EPISODES = {"mr/AcrobotSwingUp-v0": 5}
+
 
 @pytest.mark.parametrize(
     "env_id",
     [pytest.param(i, marks=pytest.mark.xfail(strict=True, reason=UNSOLVED[i])) if i in UNSOLVED else i for i in IDS],
 )
 def test_model_based_baselines_solve_the_tasks(env_id):
-    res = evaluate(env_id, envs.baselines.baseline_for, episodes=10, seed=100)
+    res = evaluate(env_id, envs.baselines.baseline_for, episodes=FEWER_EPISODES.get(env_id, 10), seed=100)
     assert res["success_rate"] >= PARTLY_SOLVED.get(env_id, 1.0), res
     rnd = evaluate(env_id, RandomPolicy, episodes=3, seed=100)
     assert rnd["mean_return"] < res["mean_return"]

@@ -162,3 +162,37 @@ def test_linear_schedules_in_rl_zoo3_notation():
         ALGORITHMS["ppo"].build(venv, {"learning_rate": "exp_1e-3"}, seed=0)
     with pytest.raises(training.RunError, match="clip_range takes a number or lin_"):
         ALGORITHMS["ppo"].build(venv, {"clip_range": "lin_x"}, seed=0)
+
+
+def test_the_policys_initial_spread_is_a_hyperparameter(tmp_path):
+    """``log_std_init`` reaches PPO's Gaussian policy (its log standard deviations at the start, SB3's default 0),
+    beside ``net_arch``, in ``mr-gym train`` and in the zoo's ``policy_kwargs``; out of range or for an algorithm
+    whose policy has no such parameter, it is refused by name."""
+    from mr_gym.envs.sb3 import SB3VecEnv
+    from mr_gym.envs.training.algorithms import ALGORITHMS
+    from mr_gym.envs.training.limits import check_hyperparams
+
+    venv = SB3VecEnv("mr/Reach2R-v0", num_envs=4, seed=0)
+    hp = check_hyperparams("ppo", {"log_std_init": -1, "net_arch": [16, 16], "n_steps": 8, "batch_size": 16})
+    model = ALGORITHMS["ppo"].build(venv, hp, seed=0)
+    assert np.all(model.policy.log_std.detach().numpy() == -1.0)
+    assert model.policy.net_arch == [16, 16]
+    default = ALGORITHMS["ppo"].build(venv, {"n_steps": 8, "batch_size": 16}, seed=0)
+    assert np.all(default.policy.log_std.detach().numpy() == 0.0)
+    with pytest.raises(training.RunError, match=r"--hp log_std_init takes a finite number in \[-10, 2\]; got 5"):
+        check_hyperparams("ppo", {"log_std_init": 5})
+    with pytest.raises(training.RunError, match="td3 takes no hyperparameter 'log_std_init'"):
+        check_hyperparams("td3", {"log_std_init": -1})
+    entry = zoo_entry_with({"log_std_init": -1.5})
+    assert entry["policy_kwargs"] == "dict(net_arch=[64, 64], log_std_init=-1.5)" and "log_std_init" not in entry
+
+
+def zoo_entry_with(extra: dict) -> dict:
+    """Reach2R's PPO zoo entry with ``extra`` hyperparameters over the tuned ones."""
+    from unittest import mock
+
+    from mr_gym.envs.training import zoo
+
+    tuned = zoo.load_hyperparams("mr/Reach2R-v0", "ppo")
+    with mock.patch.object(zoo, "load_hyperparams", lambda env_id, algo: {**tuned, **extra}):
+        return zoo.zoo_entry("mr/Reach2R-v0", "ppo")

@@ -185,12 +185,10 @@ class ReachAroundTask(ReachTask):
         return out
 
     # ----- observation, reward, end
-    def compute(self):
+    def observe_args(self, rows=slice(None)):
         p = self.physics
-        p.thread_choices["observe"](
-            p.q, p.qd, p.a, self.target, self._S, self._home_points, self.spheres, p.qd_limits, self._weights,
-            self._dims, self._offsets, self.obs, self.out,
-        )  # fmt: skip
+        return (p.q[rows], p.qd[rows], p.a[rows], self.target[rows], self._S, self._home_points, self.spheres[rows],
+                p.qd_limits, self._weights, self._dims, self._offsets, self.obs[rows], self.out[rows])  # fmt: skip
 
     def step(self, action):
         """As :meth:`ArmTask.step`; a collision also ends the episode."""

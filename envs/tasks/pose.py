@@ -131,12 +131,10 @@ class PoseReachTask(ReachTask):
         T[:, :3, 3] = self.target
         return T
 
-    def compute(self):
+    def observe_args(self, rows=slice(None)):
         p = self.physics
-        p.thread_choices["observe"](
-            p.q, p.qd, p.a, self.target, self.target_rotation, p.qd_limits, self._weights, self._thresholds,
-            self._offsets, self.obs, self.out,
-        )  # fmt: skip
+        return (p.q[rows], p.qd[rows], p.a[rows], self.target[rows], self.target_rotation[rows], p.qd_limits,
+                self._weights, self._thresholds, self._offsets, self.obs[rows], self.out[rows])  # fmt: skip
 
     def render_targets(self, i):
         p = self.physics
@@ -162,11 +160,12 @@ class GoalPoseReachTask(GoalConditioned, PoseReachTask):
                           self.reward_type == "sparse", out.reshape(-1))  # fmt: skip
         return out[()] if out.ndim == 0 else out
 
-    def compute(self):
-        super().compute()
+    def compute(self, rows=None):
+        super().compute(rows)
         # the env's reward is compute_reward of the observed goals, so the rewards HER relabels are the env's own
-        self.out[:, 0] = self.compute_reward(self.obs[:, self.layout.span("tip", "tip_rot")],
-                                             self.obs[:, self.layout.span("target", "target_rot")])  # fmt: skip
+        for r in self.passes(rows):
+            self.out[r, 0] = self.compute_reward(self.obs[r, self.layout.span("tip", "tip_rot")],
+                                                 self.obs[r, self.layout.span("target", "target_rot")])  # fmt: skip
 
 
 _DOC_COMMON = """

@@ -130,12 +130,11 @@ class ReachTask(ArmTask):
                 where[i] = options[key]
 
     # ----- observation and reward
-    def compute(self):
+    def observe_args(self, rows=slice(None)):
         p = self.physics
-        p.thread_choices["observe"](
-            p.q, p.qd, p.a, self.target, p.qd_limits, self.distance_weight, self.ctrl_cost, self.success_threshold,
-            self._dims, self._offsets, self.obs, self.out,
-        )  # fmt: skip
+        return (p.q[rows], p.qd[rows], p.a[rows], self.target[rows], p.qd_limits, self.distance_weight,
+                self.ctrl_cost, self.success_threshold, self._dims, self._offsets, self.obs[rows],
+                self.out[rows])  # fmt: skip
 
     def render_targets(self, i):
         t = np.zeros(3)
@@ -182,10 +181,11 @@ class GoalReachTask(GoalConditioned, ReachTask):
             return -(d >= self.success_threshold).astype(np.float64)
         return -self.distance_weight * d
 
-    def compute(self):
-        super().compute()
+    def compute(self, rows=None):
+        super().compute(rows)
         # the env's reward is compute_reward exactly, so rewards HER relabels match the env's own
-        self.out[:, 0] = self.compute_reward(self.obs[:, self.layout["tip"]], self.target)
+        for r in self.passes(rows):
+            self.out[r, 0] = self.compute_reward(self.obs[r, self.layout["tip"]], self.target[r])
 
 
 _DOC_COMMON = """

@@ -91,12 +91,10 @@ class SwingUpTask(ArmTask):
         finally:
             self._step_dt = 0.0
 
-    def compute(self):
+    def observe_args(self, rows=slice(None)):
         p = self.physics
-        p.thread_choices["observe"](
-            p.q, p.qd, p.a, self.upright, self.held, self._step_dt, p.qd_limits, self._weights, self._offsets,
-            self.obs, self.out,
-        )  # fmt: skip
+        return (p.q[rows], p.qd[rows], p.a[rows], self.upright, self.held[rows], self._step_dt, p.qd_limits,
+                self._weights, self._offsets, self.obs[rows], self.out[rows])  # fmt: skip
 
     def render_targets(self, i):
         return {"reference": self.upright.copy(), "passive": ~self.physics.actuated}

@@ -80,13 +80,14 @@ class TrackTask(ArmTask):
         p = self.physics
         return point_to_point(self.q_start, self.q_goal, p.t if t is None else t, self.hold, self.duration)
 
-    def compute(self):
+    def observe_kernels(self):
+        return track, track  # one kernel for the batch and for a row
+
+    def observe_args(self, rows=slice(None)):
         p = self.physics
-        track(
-            p.q, p.qd, p.a, p.t, self.q_start, self.q_goal, self.hold, self.duration, p.qd_limits,
-            self.episode_seconds, self.tracking_weight, self.ctrl_cost, self.success_threshold, self._offsets,
-            self.obs, self.out,
-        )  # fmt: skip
+        return (p.q[rows], p.qd[rows], p.a[rows], p.t[rows], self.q_start[rows], self.q_goal[rows], self.hold,
+                self.duration, p.qd_limits, self.episode_seconds, self.tracking_weight, self.ctrl_cost,
+                self.success_threshold, self._offsets, self.obs[rows], self.out[rows])  # fmt: skip
 
     def render_targets(self, i):
         return {"reference": self.reference()[0][i]}

@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 
 from .errors import RunError
-from .limits import check_buffer_memory
+from .limits import check_buffer_memory, pop_policy_kwargs
 
 __all__ = ["ALGORITHMS", "Algorithm", "LinearSchedule"]
 
@@ -58,8 +58,8 @@ class Algorithm:
         return getattr(stable_baselines3, self.class_name)
 
     def build(self, venv, hyperparams: dict, seed: int, tensorboard_log=None):
-        """The untrained model on ``venv``: ``net_arch``, ``her`` (+ ``n_sampled_goal``, ``goal_selection_strategy``)
-        and ``action_noise_std`` are translated; every other hyperparameter is the SB3 constructor's keyword.
+        """The untrained model on ``venv``: ``net_arch`` and ``log_std_init`` (the policy's keywords), ``her`` (+
+        ``n_sampled_goal``, ``goal_selection_strategy``) and ``action_noise_std`` are translated; every other hyperparameter is the SB3 constructor's keyword.
         The buffer's memory is checked first (:func:`~.limits.check_buffer_memory`)."""
         dict_obs = isinstance(venv.observation_space, gym.spaces.Dict)
         if hyperparams.get("her") and not dict_obs:
@@ -69,7 +69,8 @@ class Algorithm:
         for key in SCHEDULED:
             if key in hp:
                 hp[key] = LinearSchedule.parse(key, hp[key])
-        kwargs = {"policy_kwargs": {"net_arch": hp.pop("net_arch")}} if "net_arch" in hp else {}
+        policy_kwargs = pop_policy_kwargs(hp)
+        kwargs = {"policy_kwargs": policy_kwargs} if policy_kwargs else {}
         if hp.pop("her", False):
             if not self.off_policy:
                 raise RunError(

@@ -23,6 +23,7 @@ __all__ = [
     "EPISODES",
     "HYPERPARAMETERS",
     "MEMORY_LIMIT",
+    "POLICY_KWARGS",
     "RUN_LIMITS",
     "Param",
     "buffer_bytes",
@@ -30,6 +31,7 @@ __all__ = [
     "check_hyperparams",
     "check_run_count",
     "check_together",
+    "pop_policy_kwargs",
 ]
 
 OFF_POLICY = frozenset({"sac", "td3"})
@@ -167,14 +169,19 @@ def _net_arch(value, networks: tuple):
 _HER = "hindsight experience replay (her = true), which needs an off-policy algorithm (sac, td3)"
 _NOISE = "action noise, which needs an off-policy algorithm (sac, td3)"
 
+#: the hyperparameters that are the policy's keywords (SB3's ``policy_kwargs``), not the algorithm's
+POLICY_KWARGS = ("net_arch", "log_std_init")
+
 #: every hyperparameter ``mr-gym train`` takes; the SB3 constructor keyword of the same name unless
-#: ``net_arch``, ``her``, ``n_sampled_goal``, ``goal_selection_strategy`` or ``action_noise_std``
-#: (translated by :meth:`~.algorithms.Algorithm.build`)
+#: one of :data:`POLICY_KWARGS`, ``her``, ``n_sampled_goal``, ``goal_selection_strategy`` or ``action_noise_std``
+#: (translated by :meth:`~.algorithms.Algorithm.build`). ``log_std_init`` is the Gaussian policy's initial log
+#: standard deviation (SB3's default 0: a standard deviation of 1, the whole action range)
 HYPERPARAMETERS = {
     "learning_rate": Param("rate", 0.0, 1.0, open_low=True, prefix="lin_"),
     "gamma": Param("rate", 0.0, 1.0),
     "batch_size": Param("count", 2, 1_000_000),
     "net_arch": Param("net_arch", networks=("pi", "qf")),
+    "log_std_init": Param("rate", -10.0, 2.0, algos=frozenset({"ppo"})),
     "use_sde": Param("flag"),
     "sde_sample_freq": Param("count", 1, 1_000_000, also=(-1,)),
     "buffer_size": Param("count", 1, 10**9, algos=OFF_POLICY),
@@ -215,6 +222,11 @@ _NARROWER = {
     ("ppo", "ent_coef"): Param("rate", 0.0, 10.0, algos=frozenset({"ppo"})),
     ("ppo", "net_arch"): Param("net_arch", networks=("pi", "vf")),
 }
+
+
+def pop_policy_kwargs(hp: dict) -> dict:
+    """The :data:`POLICY_KWARGS` of checked hyperparameters ``hp``, taken out of it (SB3's ``policy_kwargs``)."""
+    return {k: hp.pop(k) for k in POLICY_KWARGS if k in hp}
 
 
 def check_hyperparams(algo: str, hyperparams) -> dict:

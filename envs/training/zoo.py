@@ -6,7 +6,7 @@
 One YAML file per algorithm, one entry per registered env with a fixed arm, in the zoo's own
 format: ``n_envs`` and ``n_timesteps`` (our tuned run), ``policy`` (``MultiInputPolicy`` for the
 goal envs' ``Dict`` observations), the SB3 keywords as they are, and the three we translate:
-``net_arch`` -> ``policy_kwargs``, ``her`` -> ``replay_buffer_class: HerReplayBuffer`` with its
+``net_arch`` and ``log_std_init`` -> ``policy_kwargs``, ``her`` -> ``replay_buffer_class: HerReplayBuffer`` with its
 ``replay_buffer_kwargs``, ``action_noise_std`` -> ``noise_type: normal`` / ``noise_std``; the table's ``env_kwargs``
 (and ``mr-gym zoo-config --randomize FIELD=VALUE``: ``env_kwargs.randomize``) as the zoo's own
 ``env_kwargs``, which it passes to ``gym.make``. The
@@ -24,6 +24,7 @@ from .algorithms import ALGORITHMS
 from .config import check_env_kwargs
 from .errors import RunError
 from .hyperparams import load_hyperparams, tuned_env_kwargs, tuned_run
+from .limits import pop_policy_kwargs
 from .rundir import check_file
 
 __all__ = ["write_zoo_config", "zoo_config", "zoo_entry"]
@@ -43,8 +44,9 @@ def zoo_entry(env_id: str, algo: str, env_kwargs: dict | None = None) -> dict:
     goal = isinstance(gym.make(env_id).observation_space, gym.spaces.Dict)
     entry = {"n_envs": run["n_envs"], "n_timesteps": float(run["timesteps"]),
              "policy": "MultiInputPolicy" if goal else "MlpPolicy"}  # fmt: skip
-    if "net_arch" in hp:
-        entry["policy_kwargs"] = f"dict(net_arch={_python(hp.pop('net_arch'))})"
+    policy_kwargs = pop_policy_kwargs(hp)
+    if policy_kwargs:
+        entry["policy_kwargs"] = f"dict({', '.join(f'{k}={_python(v)}' for k, v in policy_kwargs.items())})"
     if hp.pop("her", False):
         entry["replay_buffer_class"] = "HerReplayBuffer"
         kwargs = ", ".join(
