@@ -45,12 +45,12 @@ browser:
 	    else echo "no Chromium here: tests/test_site.py will be skipped (apt-get install chromium)"; fi; }
 
 test: $(VENV)/.installed-dev browser
-	$(PY) -m pytest -q -n 2 --dist loadgroup
+	$(PY) -m pytest -q -n 2 --dist loadgroup --durations=15
 
 test-oldest: $(VENV)/.installed-dev
 	rm -rf .gym-oldest && $(PY) -m pip install -q --no-deps --target .gym-oldest "gymnasium==$(GYM_OLDEST)"
 	PYTHONPATH=.gym-oldest $(PY) -c "import gymnasium; assert gymnasium.__version__ == '$(GYM_OLDEST)', gymnasium.__version__"
-	PYTHONPATH=.gym-oldest $(PY) -m pytest -q -n 2 tests/test_envs.py tests/test_house.py
+	PYTHONPATH=.gym-oldest $(PY) -m pytest -q -n 2 tests/test_envs.py tests/test_house.py -k "not model_based_baselines"
 
 test-rllib:
 	test -x $(VENV_RLLIB)/bin/python || $(PYTHON) -m venv $(VENV_RLLIB)
