@@ -205,7 +205,7 @@ class ArmPhysics:
             # passive policy (no spin) cost a batch of 256 arms 60 % of its rate (docs/reliability.md). An OpenMP
             # runtime reads it when it starts: numba's here (and torch's, if imported after); a user's value is kept
             os.environ.setdefault("GOMP_SPINCOUNT", str(OPENMP_SPINS))
-        kernels = self.fused_random if kernel.endswith("_random") else self.fused
+        kernels = self._companion_of(kernel)
         builds = {
             k: on_threads(kernels[f"{kernel}_parallel"], k) if k > 1 else kernels[f"{kernel}_serial"] for k in counts
         }
@@ -224,8 +224,12 @@ class ArmPhysics:
         """The one-thread build of :attr:`thread_choices` ``[name]``'s kernel (``<kernel>_serial``), for a few rows
         (the arms a reset restarts) where a whole-batch pass would be wasted."""
         kernel = self._kernel_of[name]
-        kernels = self.fused_random if kernel.endswith("_random") else self.fused
-        return kernels[f"{kernel}_serial"]
+        return self._companion_of(kernel)[f"{kernel}_serial"]
+
+    def _companion_of(self, kernel: str):
+        """The companion module that holds ``kernel``'s builds: :attr:`fused`, or ``fused_random`` for a
+        ``*_random`` kernel."""
+        return self.fused_random if kernel.endswith("_random") else self.fused
 
     def _choices_file(self) -> Path:
         return self.fused.path.with_suffix(".threads.json")
