@@ -16,7 +16,8 @@ No observation or reward normalisation is needed: the observations are bounded a
 
 The defaults are ``mr-gym train``'s tuned PPO for the chosen env (``envs/hyperparams.toml``, read by
 :func:`mr_gym.envs.training.load_hyperparams`): arms, rollout length, learning rate, discount, GAE lambda,
-epochs, minibatches (samples a rollout over ``batch_size``), clip range, network and the step budget.
+epochs, minibatches (samples a rollout over ``batch_size``), clip range, network and the step budget. A rate
+the table decays (``lin_1e-3``) is the initial ``--learning-rate`` with ``--anneal-lr`` on.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from gymnasium.vector import AutoresetMode
 from torch import nn
 from torch.distributions.normal import Normal
 
-from mr_gym.envs.training import load_hyperparams, tuned_run  # importing mr_gym registers the ids
+from mr_gym.envs.training import LinearSchedule, load_hyperparams, tuned_run  # importing mr_gym registers the ids
 
 
 def parse_args(argv=None):
@@ -44,7 +45,10 @@ def parse_args(argv=None):
     ap.add_argument("--total-timesteps", type=int, default=run["timesteps"])
     ap.add_argument("--num-envs", type=int, default=run["n_envs"])
     ap.add_argument("--num-steps", type=int, default=hp["n_steps"], help="steps per env per rollout")
-    ap.add_argument("--learning-rate", type=float, default=hp["learning_rate"])
+    rate, decays = LinearSchedule.initial_and_decay("learning_rate", hp["learning_rate"])
+    ap.add_argument("--learning-rate", type=float, default=rate, help="the initial rate")
+    ap.add_argument("--anneal-lr", action=argparse.BooleanOptionalAction, default=decays,
+                    help="decay the rate linearly to 0 over the run (the table's lin_<rate>)")  # fmt: skip
     ap.add_argument("--gamma", type=float, default=hp["gamma"])
     ap.add_argument("--gae-lambda", type=float, default=hp["gae_lambda"])
     minibatches = max(1, run["n_envs"] * hp["n_steps"] // hp["batch_size"])
@@ -131,6 +135,8 @@ def main(argv=None):
     start, returns, successes = time.perf_counter(), [], []
     ep_return = np.zeros(N)
     for it in range(1, iterations + 1):
+        if args.anneal_lr:  # CleanRL's linear annealing: from the initial rate towards 0 at the last iteration
+            optimizer.param_groups[0]["lr"] = (1.0 - (it - 1.0) / iterations) * args.learning_rate
         for step in range(S):
             obs_buf[step] = obs
             with torch.no_grad():
@@ -183,6 +189,7 @@ def main(argv=None):
         if it % max(1, iterations // 10) == 0 or it == iterations:
             recent = successes[-N:]
             print(f"step {it * batch:>9,}  {time.perf_counter() - start:6.1f} s  "
+                  f"rate {optimizer.param_groups[0]['lr']:.2e}  "
                   f"episode return {np.mean(returns[-N:]) if returns else float('nan'):8.2f}  "
                   f"success {100 * np.mean(recent) if recent else 0:5.1f} %", flush=True)  # fmt: skip
     envs.close()

@@ -30,7 +30,7 @@ import numpy as np
 
 def parse_args(argv=None):
     """The defaults are ``mr-gym train``'s tuned PPO for ``--env`` (``envs/hyperparams.toml``)."""
-    from mr_gym.envs.training import load_hyperparams, tuned_run
+    from mr_gym.envs.training import LinearSchedule, load_hyperparams, tuned_run
 
     first = argparse.ArgumentParser(add_help=False)
     first.add_argument("--env", default="mr/Reach2R-v0")
@@ -44,7 +44,10 @@ def parse_args(argv=None):
                     help="samples an iteration, over all runners")  # fmt: skip
     ap.add_argument("--minibatch", type=int, default=hp["batch_size"])
     ap.add_argument("--epochs", type=int, default=hp["n_epochs"])
-    ap.add_argument("--lr", type=float, default=hp["learning_rate"])
+    rate, decays = LinearSchedule.initial_and_decay("learning_rate", hp["learning_rate"])
+    ap.add_argument("--lr", type=float, default=rate, help="the initial rate")
+    ap.add_argument("--anneal-lr", action=argparse.BooleanOptionalAction, default=decays,
+                    help="decay the rate linearly to 0 over the iterations (the table's lin_<rate>)")  # fmt: skip
     ap.add_argument("--gamma", type=float, default=hp["gamma"])
     ap.add_argument("--gae-lambda", type=float, default=hp["gae_lambda"])
     ap.add_argument("--clip", type=float, default=hp["clip_range"])
@@ -73,7 +76,7 @@ def build(args):
             num_cpus_per_env_runner=1,
         )
         .training(
-            lr=args.lr,
+            lr=learning_rate(args),
             gamma=args.gamma,
             lambda_=args.gae_lambda,
             train_batch_size_per_learner=args.train_batch,
@@ -84,6 +87,14 @@ def build(args):
         .rl_module(model_config=DefaultModelConfig(fcnet_hiddens=list(args.net_arch), fcnet_activation="tanh"))
         .debugging(seed=args.seed)
     )
+
+
+def learning_rate(args):
+    """``--lr``, or with ``--anneal-lr`` RLlib's schedule of it: ``[[timestep, rate], ...]``, interpolated linearly,
+    from ``--lr`` at the first step to 0 after ``--iterations`` batches of ``--train-batch``."""
+    if not args.anneal_lr:
+        return args.lr
+    return [[0, args.lr], [args.iterations * args.train_batch, 0.0]]
 
 
 def deterministic_policy(module):

@@ -24,12 +24,13 @@ if os.environ.get("MR_GYM_REQUIRE_RLLIB") != "1":
 
 def test_rllib_ppo_iteration_on_two_env_runners(tmp_path):
     """The README's RLlib script as written: a local Ray instance started, two env runners each stepping 16
-    arms in one batched kernel, two PPO iterations, a batched evaluation, a checkpoint; then Ray shut down."""
+    arms in one batched kernel, two PPO iterations, a batched evaluation, a checkpoint; then Ray shut down. With
+    ``--anneal-lr`` (the default for an env whose tuned rate decays), so RLlib takes the script's schedule."""
     env = {k: v for k, v in os.environ.items() if k not in ("RAY_ADDRESS", "PYTHONPATH")}
     run = subprocess.run(
         [sys.executable, str(ROOT / "examples" / "rllib_ppo.py"), "--env", "mr/Reach2R-v0", "--env-runners", "2",
          "--envs-per-runner", "16", "--iterations", "2", "--train-batch", "512", "--minibatch", "128",
-         "--epochs", "1", "--eval-episodes", "4", "--out", str(tmp_path / "run")],
+         "--epochs", "1", "--eval-episodes", "4", "--out", str(tmp_path / "run"), "--anneal-lr"],
         capture_output=True, text=True, env=env, timeout=900,
     )  # fmt: skip
     out = run.stdout + run.stderr

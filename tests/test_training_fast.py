@@ -133,6 +133,54 @@ def test_cleanrl_style_script_runs():
     assert run.returncode == 0, run.stderr[-3000:]
     assert "evaluation:" in run.stdout and "seeded episodes reach the target" in run.stdout
     assert "step       512" in run.stdout
+    rates = [float(line.split("rate")[1].split()[0]) for line in run.stdout.splitlines() if line.startswith("step")]
+    assert rates and all(r == pytest.approx(1e-3) for r in rates), rates  # Reach2R's table: a constant 1e-3
+
+
+def _example(name):
+    """An example script's module, imported from its file (the scripts are not part of the package)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, ROOT / "examples" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_example_scripts_anneal_a_rate_the_table_decays():
+    """An env whose tuned rate decays (``lin_1e-3``, PoseReachUR5) gives the CleanRL and RLlib scripts its initial
+    rate with annealing on, as CleanRL's ``--anneal-lr`` and as RLlib's ``[[timestep, rate], ...]`` schedule; a
+    constant rate (Reach2R) leaves annealing off. (The table's string once reached ``type=float`` as a default, and
+    argparse refused it for the env.)"""
+    from mr_gym.envs.training import LinearSchedule
+
+    assert LinearSchedule.initial_and_decay("learning_rate", "lin_1e-3") == (1e-3, True)
+    assert LinearSchedule.initial_and_decay("learning_rate", 3e-4) == (3e-4, False)
+    with pytest.raises(training.RunError, match="learning_rate takes a number or lin_"):
+        LinearSchedule.initial_and_decay("learning_rate", "cos_1e-3")
+    cleanrl, rllib = _example("cleanrl_ppo"), _example("rllib_ppo")
+    pose = cleanrl.parse_args(["--env-id", "mr/PoseReachUR5-v0"])
+    assert (pose.learning_rate, pose.anneal_lr) == (1e-3, True)
+    assert cleanrl.parse_args(["--env-id", "mr/PoseReachUR5-v0", "--no-anneal-lr"]).anneal_lr is False
+    assert cleanrl.parse_args(["--env-id", "mr/Reach2R-v0"]).anneal_lr is False
+    args = rllib.parse_args(["--env", "mr/PoseReachUR5-v0", "--iterations", "10", "--train-batch", "4096"])
+    assert rllib.learning_rate(args) == [[0, 1e-3], [40960, 0.0]]
+    assert rllib.learning_rate(rllib.parse_args(["--env", "mr/Reach2R-v0"])) == pytest.approx(1e-3)
+
+
+def test_cleanrl_style_script_anneals_the_rate():
+    """The CleanRL script as a user runs it on PoseReachUR5 (its table decays the rate): the rate printed falls
+    linearly from 1e-3, iteration by iteration."""
+    run = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "cleanrl_ppo.py"), "--env-id", "mr/PoseReachUR5-v0",
+         "--total-timesteps", "1280", "--num-envs", "8", "--num-steps", "16", "--num-minibatches", "2",
+         "--eval-episodes", "2"],
+        capture_output=True, text=True, env=_fresh_env(), timeout=600,
+    )  # fmt: skip
+    assert run.returncode == 0, run.stderr[-3000:]
+    rates = [float(line.split("rate")[1].split()[0]) for line in run.stdout.splitlines() if line.startswith("step")]
+    # 10 iterations of 128 samples, a line each: iteration i trains at (1 - (i - 1) / 10) 1e-3
+    assert rates == pytest.approx([(1 - i / 10) * 1e-3 for i in range(10)], rel=1e-2), rates
 
 
 @pytest.mark.slow

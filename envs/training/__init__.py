@@ -25,7 +25,7 @@ One module a job, imported one way (each only from those above it in this list):
 The command line (:mod:`mr_gym.envs.cli`) only parses arguments into these types.
 """
 
-from .algorithms import ALGORITHMS, Algorithm
+from .algorithms import ALGORITHMS, Algorithm, LinearSchedule
 from .callbacks import time_to
 from .commands import resume, train, train_command
 from .config import RunConfig, TrainOptions, check_env_kwargs, env_arguments, parse_pairs
@@ -40,6 +40,7 @@ __all__ = [
     "ALGORITHMS",
     "ENV_THREADS",
     "Algorithm",
+    "LinearSchedule",
     "RunConfig",
     "RunError",
     "RunInterrupted",

@@ -42,6 +42,14 @@ class LinearSchedule:
         except ValueError:
             raise RunError(f"{name} takes a number or lin_<initial> (linear decay to 0); got {value!r}") from None
 
+    @classmethod
+    def initial_and_decay(cls, name: str, value) -> tuple[float, bool]:
+        """``value`` (a number or ``"lin_X"``, checked by :meth:`parse`) as its initial value and whether it decays
+        linearly to 0: the table's rate for a trainer that anneals with a flag of its own (CleanRL's
+        ``--anneal-lr``, an RLlib schedule)."""
+        v = cls.parse(name, value)
+        return (v.initial, True) if isinstance(v, cls) else (float(v), False)
+
 
 @dataclass(frozen=True)
 class Algorithm:
