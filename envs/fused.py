@@ -451,3 +451,44 @@ def reach_around_parallel(q, qd, a, target, S, home, spheres, qd_lim, weights, d
     for c in numba.prange((B + CHUNK - 1) // CHUNK):
         reach_around_arms(c * CHUNK, min(B, (c + 1) * CHUNK), q, qd, a, target, S, home, spheres, qd_lim, weights,
                           dims, off, obs, out)  # fmt: skip
+
+
+_TRIES = (
+    "float64[:, ::1], float64[::1], boolean, float64, float64[::1], float64[::1], boolean, float64, float64, "
+    "boolean, float64[::1], float64[::1], float64[:, ::1]"
+)
+
+
+@kernel(f"int64({_TRIES})")
+def target_tries(draws, home, around, spread, low, high, planar, reach, floor, hold_check, hold, qt, T):
+    """The first of the tries ``draws`` (tries, n; each row uniform in [0, 1)) whose configuration makes a good
+    target, or -1; ``qt`` (n,) holds that try's configuration and ``T`` (4, 4) its tool pose (with -1, the last
+    try's). A try is ``home + u`` with ``u`` uniform in +-``spread``, clipped into ``[low, high]`` (``around``), else
+    ``low + (high - low) draw`` (uniform within the limits): :func:`mr_gym.envs.tasks.sampling.sample_around_home`'s
+    arithmetic, number for number. A good target (:meth:`mr_gym.envs.tasks.reach.ReachTask.target_configuration`):
+    a planar arm's tip between 0.2 and 0.95 of ``reach`` from the base; a spatial arm's at least 0.2 m from the
+    base axis and not below ``floor`` (``-inf``: none), and with ``hold_check`` (torque control without gravity
+    compensation) its gravity torques (ch 8's ``g(q)``) within ``hold`` (the torque limits' hold fraction)."""
+    n = draws.shape[1]
+    g = np.empty(n)
+    for t in range(draws.shape[0]):
+        for j in range(n):
+            if around:
+                lo = -spread
+                qt[j] = min(max(home[j] + (lo + (spread - lo) * draws[t, j]), low[j]), high[j])
+            else:
+                qt[j] = low[j] + (high[j] - low[j]) * draws[t, j]
+        fk_1(qt, T)
+        rho = math.sqrt(T[0, 3] * T[0, 3] + T[1, 3] * T[1, 3])
+        if planar:
+            good = 0.2 * reach <= rho <= 0.95 * reach
+        else:
+            good = not (rho < 0.2 or T[2, 3] < floor)
+            if good and hold_check:
+                gravity_forces_1(qt, g)
+                for j in range(n):
+                    if not abs(g[j]) <= hold[j]:
+                        good = False
+        if good:
+            return t
+    return -1

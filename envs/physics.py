@@ -329,6 +329,12 @@ class ArmPhysics:
             raise ValueError(f"action contains NaN or infinite entries ({bad})")
         self.t += sim.dt
 
+    @property
+    def clip_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(low, high)`` (n,) each: the bounds :meth:`within_limits` clips into (``-inf, inf`` for a wrapping
+        joint)."""
+        return self._clip_low, self._clip_high
+
     def within_limits(self, q):
         """``q`` with its non-wrapping joints clipped into their limits (for sampled starts and goals)."""
         return np.clip(q, self._clip_low, self._clip_high)

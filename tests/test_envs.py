@@ -134,6 +134,54 @@ def _staggered_rollout(env, steps=24):
 NOISY = {"obs_noise": 0.01, "mass_scale": [0.8, 1.2]}
 
 
+def _targets_one_try_at_a_time(task, rng):
+    """The rule of ``ReachTask.target_configuration``'s docstring, written out one try at a time in NumPy (the
+    loop it replaced): ``(q, T)`` of the first good try, else of the last of 1000."""
+    from mr_gym.envs.tasks.sampling import sample_around_home
+
+    p = task.physics
+    standing = p.model.fk(np.zeros(p.n) if task.home is None else task.home)[2, 3] > 0  # on a table: a floor
+    for _ in range(1000):
+        q = sample_around_home(p, task.home, rng, 1.2)
+        T = p.model.fk(q)
+        rho = np.linalg.norm(T[:2, 3])
+        if p.robot.planar:
+            good = 0.2 * task.reach <= rho <= 0.95 * task.reach
+        else:
+            good = not (rho < 0.2 or (standing and T[2, 3] < FLOOR))
+            if good and p.control == "torque" and not p.gravity_compensation:
+                good = bool(np.all(np.abs(p.model.gravity_forces(q)) <= 0.8 * p.tau_limits))
+        if good:
+            break
+    return q, T
+
+
+FLOOR = 0.05  # an arm standing on a table: a target's tip 5 cm above the base or higher
+
+
+@pytest.mark.parametrize(
+    "env_id, kwargs",
+    [("mr/Reach2R-v0", {}), ("mr/Reach3R-v0", {}), ("mr/ReachUR5-v0", {}), ("mr/ReachUR5-v0", {"gravity_compensation": True}),
+     ("mr/ReachPanda-v0", {}), ("mr/PoseReachUR5-v0", {}), ("mr/ReachAroundPanda-v0", {}), ("mr/Reach-v0", {"robot": "planar_3r"})],
+)  # fmt: skip
+def test_targets_are_drawn_as_one_try_at_a_time(env_id, kwargs):
+    """The compiled tries (the fused kernel ``target_tries``, 8 a call) give the very targets of a NumPy loop of
+    one try at a time, and leave the generator where that loop does (the next draw equal), on 200 seeds; with
+    torque limits no target can hold against gravity, both keep the last of the 1000 tries."""
+    task = gym.make(env_id, **kwargs).unwrapped.task
+    for seed in range(200):
+        ours, loop = np.random.default_rng(seed), np.random.default_rng(seed)
+        (q, T), (q_ref, T_ref) = task.target_configuration(ours), _targets_one_try_at_a_time(task, loop)
+        assert np.array_equal(q, q_ref) and np.array_equal(T, T_ref), (env_id, seed)
+        assert ours.random() == loop.random(), (env_id, seed)
+    if not task.physics.robot.planar and not task.physics.gravity_compensation:
+        task.physics.tau_limits[:] = 1e-6  # nothing holds: every try fails
+        ours, loop = np.random.default_rng(7), np.random.default_rng(7)
+        (q, T), (q_ref, T_ref) = task.target_configuration(ours), _targets_one_try_at_a_time(task, loop)
+        assert np.array_equal(q, q_ref) and np.array_equal(T, T_ref)
+        assert ours.random() == loop.random()
+
+
 @pytest.mark.parametrize(
     "env_id, randomize",
     [(i, None) for i in IDS]

@@ -60,7 +60,13 @@ class ReachTask(ArmTask):
         self._dims = np.array(self.dims, dtype=np.int64)
         self.home = self.checked_home(home)
         at_home = p.model.fk(np.zeros(r.n) if self.home is None else self.home)[2, 3]
-        self._floor = 0.05 if not r.planar and at_home > 0 else None  # see _good_target
+        self._floor = 0.05 if not r.planar and at_home > 0 else None  # see target_configuration
+        low, high = p.clip_bounds if self.home is not None else (r.q_limits[:, 0].copy(), r.q_limits[:, 1].copy())
+        #: the fused kernel ``target_tries``' arguments after the draws, up to the torques it holds against
+        #: gravity (see :meth:`target_configuration`)
+        self._tries = (np.zeros(r.n) if self.home is None else self.home.copy(), self.home is not None, 1.2, low, high,
+                       bool(r.planar), self.reach, -np.inf if self._floor is None else self._floor,
+                       p.control == "torque" and not p.gravity_compensation)  # fmt: skip
         self.target = np.zeros((p.num, len(self.dims)))
         self.layout = ObsLayout(self._fields(p.n, len(self.dims)))
         #: the fused kernel's ``off`` argument: where each of its fields starts, in the layout's order
@@ -86,32 +92,35 @@ class ReachTask(ArmTask):
 
     #: a target's configuration must hold still against gravity with this fraction of the torque limits or less
     HOLD_FRACTION = 0.8
-
-    def _good_target(self, q, tip):
-        """Keep targets away from the base axis (a singular, folded arm), above the floor (an arm whose tip at
-        home is above its base stands on one: 5 cm or more; an arm hanging from its base, as a humanoid's does,
-        has none) and, under torque control without gravity compensation, where the arm can hold still: the
-        gravity torques of the target's configuration ``q`` within :attr:`HOLD_FRACTION` of the limits (a
-        target the motors cannot hold is no target)."""
-        R = self.reach
-        rho = np.linalg.norm(tip[:2])
-        p = self.physics
-        if p.robot.planar:
-            return 0.2 * R <= rho <= 0.95 * R
-        if rho < 0.2 or (self._floor is not None and tip[2] < self._floor):
-            return False
-        if p.control == "torque" and not p.gravity_compensation:
-            return bool(np.all(np.abs(p.model.gravity_forces(q)) <= self.HOLD_FRACTION * p.tau_limits))
-        return True
+    #: a target's configuration is drawn up to this many times (the last kept if none is good)
+    TARGET_TRIES = 1000
+    #: tries drawn at once and tested in one kernel call (:attr:`TARGET_TRIES` is a multiple of it)
+    TRY_BLOCK = 8
 
     def target_configuration(self, rng):
-        """A target the arm can reach: a random configuration around home (or within the limits) that passes
-        :meth:`_good_target` (the last of 1000 tries if none does), and its tool pose ``T_sb`` (4, 4)."""
+        """A target the arm can reach: a random configuration around home (``+-1.2`` rad, clipped into the limits;
+        without a home, uniform within them) that makes a good target, the last of :attr:`TARGET_TRIES` if none
+        does, and its tool pose ``T_sb`` (4, 4).
+
+        A good target keeps away from the base axis (a singular, folded arm), above the floor (an arm whose tip at
+        home is above its base stands on one: 5 cm or more; an arm hanging from its base, as a humanoid's does,
+        has none) and, under torque control without gravity compensation, where the arm can hold still: the
+        gravity torques of its configuration within :attr:`HOLD_FRACTION` of the limits (a target the motors
+        cannot hold is no target). A planar arm's tip lies between 0.2 and 0.95 of its reach.
+
+        The tries are the fused kernel ``target_tries``, :attr:`TRY_BLOCK` at a time; ``rng`` then gives up the
+        draws of the tries made and no more, so the targets, and every draw after them, are those of one try at
+        a time (``tests/test_envs.py`` checks both against such a loop)."""
         p = self.physics
-        for _ in range(1000):
-            qt = sample_around_home(p, self.home, rng, 1.2)
-            T = p.model.fk(qt)
-            if self._good_target(qt, T[:3, 3]):
+        kernel = p.fused["target_tries"]
+        qt, T = np.empty(p.n), np.empty((4, 4))
+        hold = self.HOLD_FRACTION * p.tau_limits
+        for _ in range(self.TARGET_TRIES // self.TRY_BLOCK):
+            state = rng.bit_generator.state
+            k = kernel(rng.random((self.TRY_BLOCK, p.n)), *self._tries, hold, qt, T)
+            if k >= 0:
+                rng.bit_generator.state = state
+                rng.random((k + 1) * p.n)  # the draws of the tries made
                 break
         return qt, T
 
