@@ -134,6 +134,9 @@ def _staggered_rollout(env, steps=24):
 NOISY = {"obs_noise": 0.01, "mass_scale": [0.8, 1.2]}
 
 
+FLOOR = 0.05  # an arm standing on a table: a target's tip 5 cm above the base or higher
+
+
 def _targets_one_try_at_a_time(task, rng):
     """The rule of ``ReachTask.target_configuration``'s docstring, written out one try at a time in NumPy (the
     loop it replaced): ``(q, T)`` of the first good try, else of the last of 1000."""
@@ -154,9 +157,6 @@ def _targets_one_try_at_a_time(task, rng):
         if good:
             break
     return q, T
-
-
-FLOOR = 0.05  # an arm standing on a table: a target's tip 5 cm above the base or higher
 
 
 @pytest.mark.parametrize(

@@ -64,8 +64,9 @@ class ReachTask(ArmTask):
         low, high = p.clip_bounds if self.home is not None else (r.q_limits[:, 0].copy(), r.q_limits[:, 1].copy())
         #: the fused kernel ``target_tries``' arguments after the draws, up to the torques it holds against
         #: gravity (see :meth:`target_configuration`)
-        self._tries = (np.zeros(r.n) if self.home is None else self.home.copy(), self.home is not None, 1.2, low, high,
-                       bool(r.planar), self.reach, -np.inf if self._floor is None else self._floor,
+        self._tries = (np.zeros(r.n) if self.home is None else self.home.copy(), self.home is not None,
+                       self.TARGET_SPREAD, low, high, bool(r.planar), self.reach,
+                       -np.inf if self._floor is None else self._floor,
                        p.control == "torque" and not p.gravity_compensation)  # fmt: skip
         self.target = np.zeros((p.num, len(self.dims)))
         self.layout = ObsLayout(self._fields(p.n, len(self.dims)))
@@ -94,11 +95,13 @@ class ReachTask(ArmTask):
     HOLD_FRACTION = 0.8
     #: a target's configuration is drawn up to this many times (the last kept if none is good)
     TARGET_TRIES = 1000
+    #: a target's configuration is home plus uniform noise of up to this much a joint (radians)
+    TARGET_SPREAD = 1.2
     #: tries drawn at once and tested in one kernel call (:attr:`TARGET_TRIES` is a multiple of it)
     TRY_BLOCK = 8
 
     def target_configuration(self, rng):
-        """A target the arm can reach: a random configuration around home (``+-1.2`` rad, clipped into the limits;
+        """A target the arm can reach: a random configuration around home (+-:attr:`TARGET_SPREAD`, clipped into the limits;
         without a home, uniform within them) that makes a good target, the last of :attr:`TARGET_TRIES` if none
         does, and its tool pose ``T_sb`` (4, 4).
 
