@@ -29,6 +29,7 @@ from . import (
     randomization,
     results,
     robustness,
+    sb3_adapter,
     scaling,
     tasks,
     training_load,
@@ -57,6 +58,7 @@ ONLY = {
     "identification": (identification.run, lambda r: results.parameter_targets({}, {}, r, {})),
     "derivatives": (derivatives.run, results.derivative_targets),
     "tasks": (tasks.run, results.task_targets),
+    "sb3_adapter": (sb3_adapter.run, results.adapter_targets),
 }
 
 
@@ -101,6 +103,7 @@ def main(argv=None):
     env_text, env = envs_speed.run()
     threads_text, threads = vector_threads.run()
     warm_text, warm = warm_start.run()
+    adapter_text, adapter = sb3_adapter.run()
     base = baselines.results(envs.ENV_IDS, args.episodes)
     arms_text, arms = urdf_arms.run(args.episodes)
     ik_text, iks = ik.run(args.ik_targets)
@@ -119,6 +122,7 @@ def main(argv=None):
         "envs": env_text,
         "threads": threads_text,
         "warm_start": warm_text,
+        "sb3_adapter": adapter_text,
         "baselines": "Final error: the tip's distance to the target (m) or the largest joint tracking error (rad) "
         "at the last step.\n\n" + baselines.table(base),
         "urdf_arms": arms_text,
@@ -143,7 +147,8 @@ def main(argv=None):
             arms,
             extra=results.parameter_targets(param, random, ident, robust)
             + results.derivative_targets(deriv)
-            + results.task_targets(task),
+            + results.task_targets(task)
+            + results.adapter_targets(adapter),
         ),
     }
     blocks = {k: results.block(k, v) for k, v in blocks.items()}
@@ -163,6 +168,8 @@ def main(argv=None):
         blocks["threads"],
         "### Warm start (`python -m benchmarks.warm_start`)",
         blocks["warm_start"],
+        "### Through stable-baselines3's VecEnv (`python -m benchmarks.sb3_adapter`)",
+        blocks["sb3_adapter"],
         "## Model-based baselines (`python -m mr_gym.envs.baselines`)",
         blocks["baselines"],
         "### Every arm of example-robot-data's arm set (`python -m benchmarks.urdf_arms`)",

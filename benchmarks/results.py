@@ -216,6 +216,14 @@ def task_targets(tasks: dict) -> list:
     return rows
 
 
+def adapter_targets(ratios: dict) -> list:
+    """Each env's rate through ``SB3VecEnv`` over its native vector env's (:mod:`benchmarks.sb3_adapter`)."""
+    from .sb3_adapter import NUM_ENVS, TARGET
+
+    return [(f"{env_id.removeprefix('mr/').removesuffix('-v0')} through SB3VecEnv, {NUM_ENVS} arms, share of the "
+             "native rate", f">= {TARGET}", r, "{:.2f}") for env_id, r in ratios.items()]  # fmt: skip
+
+
 def headline(dyn: dict, env: dict, iks: dict, training: list[dict] | None = None) -> str:
     """Three rows, from the numbers of the other blocks: UR5 forward dynamics beside pinocchio's ``aba``; 1024
     ``mr/Reach2R-v0`` arms beside Reacher-v5; PPO's time to 90 % success on ``mr/Reach2R-v0`` when ``training``

@@ -20,18 +20,28 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-__all__ = ["SB3VecEnv"]
+__all__ = ["SB3VecEnv", "per_env_infos"]
 
 
-def _per_env(info: dict, i: int) -> dict:
-    """Sub-env ``i``'s entries of a Gymnasium vector info (the keys whose ``_key`` mask holds for it; a nested
-    dict, such as ``parameters``, the same inside)."""
-    out = {}
+def per_env_infos(info: dict, n: int) -> list[dict]:
+    """The ``n`` sub-envs' dicts of a Gymnasium vector info: each holds the keys whose ``_key`` mask holds for it (a
+    nested dict, such as ``parameters``, split the same way), a 1-D array's entries as Python scalars, a row of a
+    wider array as that row. One pass a key, not one a key and sub-env: SB3 asks for these dicts every step, and at
+    256 arms splitting them one sub-env at a time took 34 ms a step, against 0.2 ms for the physics."""
+    out = [{} for _ in range(n)]
     for k, v in info.items():
-        if k.startswith("_") or k in ("final_obs", "final_info") or not info.get(f"_{k}", np.ones(1, bool))[i]:
+        if k.startswith("_") or k in ("final_obs", "final_info"):
             continue
-        x = _per_env(v, i) if isinstance(v, dict) else v[i]
-        out[k] = x.item() if isinstance(x, np.generic) else x
+        mask = info.get(f"_{k}")
+        rows = range(n) if mask is None else np.flatnonzero(mask).tolist()
+        if isinstance(v, dict):
+            values = per_env_infos(v, n)
+        elif isinstance(v, np.ndarray) and v.dtype != object:
+            values = v.tolist() if v.ndim == 1 else list(v)  # Python scalars (as .item() gives), or rows
+        else:
+            values = {i: v[i].item() if isinstance(v[i], np.generic) else v[i] for i in rows}
+        for i in rows:
+            out[i][k] = values[i]
     return out
 
 
@@ -78,7 +88,7 @@ class SB3VecEnv(VecEnv):
     def reset(self):
         obs, info = self.venv.reset(seed=self._next_seed, options=self._next_options)
         self._next_seed = self._next_options = None
-        self.reset_infos = [_per_env(info, i) for i in range(self.num_envs)]
+        self.reset_infos = per_env_infos(info, self.num_envs)
         return obs
 
     def step_async(self, actions):
@@ -87,10 +97,12 @@ class SB3VecEnv(VecEnv):
     def step_wait(self):
         obs, reward, terminated, truncated, info = self.venv.step(self._actions)
         done = terminated | truncated
-        infos = [_per_env(info, i) for i in range(self.num_envs)]
-        for i in np.flatnonzero(done):
+        infos = per_env_infos(info, self.num_envs)
+        ended = np.flatnonzero(done)
+        final = per_env_infos(info["final_info"], self.num_envs) if len(ended) else None
+        for i in ended:
             self.reset_infos[i] = infos[i]  # the new episode's (its draws, if randomized), as DummyVecEnv keeps it
-            infos[i] = _per_env(info["final_info"], i)  # the info of the step that ended it
+            infos[i] = final[i]  # the info of the step that ended it
             infos[i]["terminal_observation"] = info["final_obs"][i]
             infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
         return obs, reward.astype(np.float32), done, infos

@@ -512,6 +512,78 @@ def test_sb3_vec_env_adapter_semantics():
     assert r.shape == (2,)
 
 
+def test_the_sb3_adapter_splits_a_vector_info_as_one_sub_env_at_a_time():
+    """``per_env_infos`` (one pass a key) against the reading of a Gymnasium vector info one sub-env at a time,
+    written here: a key is in sub-env ``i``'s dict iff its ``_key`` mask holds there (no mask: everywhere), a 1-D
+    entry is a Python scalar, a wider array's entry is its row, a nested dict is split the same way. On hand-made
+    infos with every case, and on the steps of envs whose infos differ: staggered autoresets (collisions end
+    ReachAround's episodes), drawn parameters (a nested dict of arrays), the goal envs."""
+    from mr_gym.envs.sb3 import SB3VecEnv, per_env_infos
+
+    def one_at_a_time(info, i):
+        out = {}
+        for k, v in info.items():
+            if k.startswith("_") or k in ("final_obs", "final_info"):
+                continue
+            if f"_{k}" in info and not info[f"_{k}"][i]:
+                continue
+            x = one_at_a_time(v, i) if isinstance(v, dict) else v[i]
+            out[k] = x.item() if isinstance(x, np.generic) else x
+        return out
+
+    def same(a, b):
+        assert a.keys() == b.keys()
+        for k, x in a.items():
+            y = b[k]
+            if isinstance(x, dict):
+                same(x, y)
+            elif isinstance(x, np.ndarray):
+                assert isinstance(y, np.ndarray) and x.dtype == y.dtype and np.array_equal(x, y)
+            else:
+                assert type(x) is type(y) and (x == y or (x != x and y != y)), (k, x, y)
+
+    hand = {
+        "d": np.array([0.5, np.nan, 2.0]),
+        "_d": np.array([True, True, False]),
+        "ok": np.array([True, False, True]),
+        "n": np.array([1, 2, 3], dtype=np.int64),
+        "_n": np.array([False, True, True]),
+        "why": np.array(["", "unstable", ""]),
+        "rows": np.arange(6.0).reshape(3, 2),
+        "objs": np.array([{"a": 1}, None, np.float32(2)], dtype=object),
+        "nested": {"m": np.array([0.1, 0.2, 0.3]), "_m": np.array([False, True, False]), "v": np.ones((3, 3))},
+        "_nested": np.array([True, True, False]),
+        "final_obs": np.zeros((3, 2)),
+        "final_info": {"d": np.zeros(3)},
+    }
+    split = per_env_infos(hand, 3)
+    assert split[2] == {"ok": True, "n": 3, "why": "", "rows": split[2]["rows"], "objs": 2.0} and "d" not in split[2]
+    assert type(split[1]["d"]) is float and type(split[0]["ok"]) is bool and type(split[1]["n"]) is int
+    for i in range(3):
+        same(one_at_a_time(hand, i), split[i])
+
+    rng = np.random.default_rng(0)
+    for env_id, kwargs in [
+        ("mr/ReachAroundPanda-v0", {}),
+        ("mr/Reach2R-v0", {"randomize": {"payload_mass": [0, 1], "com_shift": 0.01}}),
+        ("mr/GoalPoseReachUR5-v0", {}),
+        ("mr/PendubotSwingUp-v0", {}),
+    ]:
+        venv = SB3VecEnv(env_id, num_envs=16, seed=0, max_episode_steps=7, **kwargs).venv
+        _, info = venv.reset(seed=0)
+        ended = 0
+        for _ in range(15):
+            for part in (info, info.get("final_info")):
+                if part is not None:
+                    split = per_env_infos(part, 16)
+                    for i in range(16):
+                        same(one_at_a_time(part, i), split[i])
+            actions = rng.uniform(-1, 1, (16, *venv.single_action_space.shape)).astype(np.float32)
+            _, _, terminated, truncated, info = venv.step(actions)
+            ended += int((terminated | truncated).sum())
+        assert ended >= 16  # the final infos were split too
+
+
 def test_sb3_trains_on_the_adapter_and_on_a_subprocess_vec_env():
     """PPO on the batched adapter and on SubprocVecEnv (the envs pickle into workers): each learns the steps
     asked for, its updates change the policy, and the learned policy's actions are finite and in the action space."""
