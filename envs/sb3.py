@@ -27,7 +27,8 @@ def per_env_infos(info: dict, n: int) -> list[dict]:
     """The ``n`` sub-envs' dicts of a Gymnasium vector info: each holds the keys whose ``_key`` mask holds for it (a
     nested dict, such as ``parameters``, split the same way), a 1-D array's entries as Python scalars, a row of a
     wider array as that row. One pass a key, not one a key and sub-env: SB3 asks for these dicts every step, and at
-    256 arms splitting them one sub-env at a time took 34 ms a step, against 0.2 ms for the physics."""
+    256 arms splitting them one sub-env at a time took 7-15 ms a step, against 0.2-1 ms for the physics
+    (``python -m benchmarks.sb3_adapter``)."""
     out = [{} for _ in range(n)]
     for k, v in info.items():
         if k.startswith("_") or k in ("final_obs", "final_info"):
