@@ -54,11 +54,13 @@ def vector_steps_per_s(env_id: str, num_envs: int = 1024, steps: int = 200, **kw
     return best
 
 
-def steady_rate(venv, acts, seconds: float = 1.5, policy=None) -> float:
+def steady_rate(venv, acts, seconds: float = 1.5, policy=None, physics=None) -> float:
     """Steps per second of our native vector env ``venv`` stepping ``acts`` over ``seconds`` (the mean: what a run
     gets), timed after 0.3 s of warm-up and once every kernel's thread choice is made (each build compiled and
-    timed once); each step followed by ``policy(obs)`` if given."""
-    choices = venv.unwrapped.task.physics.thread_choices.values()
+    timed once); each step followed by ``policy(obs)`` if given. ``physics``: the batched physics whose thread
+    choices to wait for, when ``venv`` wraps it (default ``venv.unwrapped.task.physics``)."""
+    physics = venv.unwrapped.task.physics if physics is None else physics
+    choices = physics.thread_choices.values()
     t0 = time.perf_counter()  # compilation (the first call of each build), the thread choice's first timings
     while (time.perf_counter() - t0 < 0.3 or not all(c.calibrated for c in choices)) and time.perf_counter() - t0 < 10:
         venv.step(acts)

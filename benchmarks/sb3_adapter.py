@@ -9,12 +9,9 @@ resets) beside the native vector env itself, one thread each (training's default
 
 from __future__ import annotations
 
-import time
-
-import gymnasium as gym
 import numpy as np
 
-from .rates import vector_rate
+from .rates import steady_rate, vector_rate
 from .timing import table
 
 ENV_IDS = ("mr/Reach2R-v0", "mr/PoseReachPanda-v0", "mr/ReachAroundPanda-v0", "mr/PendubotSwingUp-v0")
@@ -25,30 +22,19 @@ TARGET = 0.5
 
 def adapter_rate(env_id: str, num_envs: int = NUM_ENVS, seconds: float = 1.5) -> float:
     """Steps per second of ``SB3VecEnv(env_id, num_envs, threads=1)`` stepping random actions (fixed, as
-    :func:`benchmarks.rates.vector_rate`'s), the mean over ``seconds`` after 0.3 s of warm-up."""
+    :func:`benchmarks.rates.vector_rate`'s), timed as the native env (:func:`benchmarks.rates.steady_rate`)."""
     from mr_gym.envs.sb3 import SB3VecEnv
 
     venv = SB3VecEnv(env_id, num_envs=num_envs, seed=0, threads=1)
     venv.reset()
     acts = np.random.default_rng(0).uniform(-1, 1, (num_envs, *venv.action_space.shape)).astype(np.float32)
-    steps, t0, warm = 0, time.perf_counter(), True
-    while True:
-        venv.step(acts)
-        steps += 1
-        elapsed = time.perf_counter() - t0
-        if warm and elapsed > 0.3:
-            steps, t0, warm = 0, time.perf_counter(), False
-        elif not warm and elapsed > seconds:
-            break
+    rate = steady_rate(venv, acts, seconds, physics=venv.venv.unwrapped.task.physics)
     venv.close()
-    return steps * num_envs / elapsed
+    return rate
 
 
 def run() -> tuple[str, dict]:
     """The table, and each env's adapter rate over its native rate."""
-    import mr_gym  # noqa: F401 - registers the ids
-
-    gym.logger.min_level = 40
     rows, ratios = [], {}
     for env_id in ENV_IDS:
         native = vector_rate(env_id, NUM_ENVS, 1)[0]
@@ -57,7 +43,7 @@ def run() -> tuple[str, dict]:
         rows.append([f"`{env_id}`", f"{native:,.0f}", f"{adapter:,.0f}", f"{adapter / native:.2f}"])
     text = (
         f"Steps per second of {NUM_ENVS} arms, random actions, one env thread (training's default), the mean over "
-        "1.5 s: the native vector env, and the same env through `SB3VecEnv` (the per-arm info dicts, "
+        "1.5 s after 0.3 s of warm-up: the native vector env, and the same env through `SB3VecEnv` (the per-arm info dicts, "
         "`terminal_observation`, same-step resets: what `mr-gym train` steps). Target: the adapter keeps "
         f"at least {TARGET:.0%} of the native rate.\n\n"
         + table(["env", "native vector env", "through SB3VecEnv", "share kept"], rows)
