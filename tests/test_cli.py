@@ -36,6 +36,11 @@ def _train(tmp_path, env_id, algo, steps, *extra):
         ("mr/Reach2R-v0", "td3", ("--n-envs", "2")),
         ("mr/TorqueTrack2R-v0", "ppo", ("--hp", "n_steps=128", "--hp", "batch_size=64", "--n-envs", "4")),
         ("mr/GoalReachUR5-v0", "sac", ()),  # HER
+        (
+            "mr/Reach2R-v0",
+            "ar-eapo",
+            ("--hp", "n_steps=64", "--hp", "batch_size=128", "--hp", "net_arch={pi=[16], vf=[16]}", "--n-envs", "4"),
+        ),
     ],
 )
 def test_train_save_load_eval_render(tmp_path, env_id, algo, extra, capsys):

@@ -8,6 +8,8 @@ One module a job, imported one way (each only from those above it in this list):
 - :mod:`.hyperparams` — the tuned values of ``hyperparams.toml``, merged: the algorithm's defaults, the
   env's preset, the env's own values (:func:`load_hyperparams`, :func:`tuned_run`);
 - :mod:`.algorithms` — the one registry of algorithms (:data:`ALGORITHMS`) and how each is built and loaded;
+- :mod:`.average_reward` — :class:`~.average_reward.AverageRewardPPO`, PPO on the average reward with an entropy
+  advantage (AR-EAPO's objective, for the swing-ups; a Python class, not yet an ``--algo``);
 - :mod:`.config` — :class:`RunConfig` (what a run trains: env, algorithm, steps, seed, env arguments,
   hyperparameters; it is the run folder's ``config.json``), :class:`TrainOptions` (how: evaluation
   sizes, threads, progress), env arguments and command-line pairs checked;

@@ -54,16 +54,23 @@ class LinearSchedule:
 @dataclass(frozen=True)
 class Algorithm:
     """One stable-baselines3 algorithm: its name on the command line, its class, whether it learns off-policy
-    (a replay buffer: hindsight relabelling and action noise need one)."""
+    (a replay buffer: hindsight relabelling and action noise need one), and the module that holds the class
+    (SB3's own, or ours: ``.average_reward`` for ``ar-eapo``, an SB3 subclass)."""
 
     name: str
     class_name: str
     off_policy: bool
+    module: str = "stable_baselines3"
+
+    @property
+    def in_sb3(self) -> bool:
+        """Whether the class is SB3's own (what rl-zoo3 knows)."""
+        return self.module == "stable_baselines3"
 
     def sb3_class(self):
-        import stable_baselines3
+        import importlib
 
-        return getattr(stable_baselines3, self.class_name)
+        return getattr(importlib.import_module(self.module, __package__), self.class_name)
 
     def build(self, venv, hyperparams: dict, seed: int, tensorboard_log=None):
         """The untrained model on ``venv``: ``net_arch`` and ``log_std_init`` (the policy's keywords), ``her`` (+
@@ -109,7 +116,13 @@ class Algorithm:
 
 #: name -> algorithm, the only list of them
 ALGORITHMS = {
-    a.name: a for a in (Algorithm("sac", "SAC", True), Algorithm("td3", "TD3", True), Algorithm("ppo", "PPO", False))
+    a.name: a
+    for a in (
+        Algorithm("sac", "SAC", True),
+        Algorithm("td3", "TD3", True),
+        Algorithm("ppo", "PPO", False),
+        Algorithm("ar-eapo", "AverageRewardPPO", False, ".average_reward"),
+    )
 }
 
 

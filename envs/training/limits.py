@@ -35,7 +35,11 @@ __all__ = [
 ]
 
 OFF_POLICY = frozenset({"sac", "td3"})
-ALL = frozenset({"sac", "td3", "ppo"})
+#: PPO and PPO on the average reward (``ar-eapo``: :mod:`.average_reward`), which takes PPO's settings and its own
+PPO_LIKE = frozenset({"ppo", "ar-eapo"})
+ALL = OFF_POLICY | PPO_LIKE
+#: SB3's own algorithms (gSDE is theirs: ``ar-eapo``'s squashed Gaussian takes none)
+SB3_ALGOS = frozenset({"sac", "td3", "ppo"})
 
 #: the most episodes one evaluation or learning-curve point runs (all at once, in one vector env)
 EPISODES = 100_000
@@ -181,9 +185,9 @@ HYPERPARAMETERS = {
     "gamma": Param("rate", 0.0, 1.0),
     "batch_size": Param("count", 2, 1_000_000),
     "net_arch": Param("net_arch", networks=("pi", "qf")),
-    "log_std_init": Param("rate", -10.0, 2.0, algos=frozenset({"ppo"})),
-    "use_sde": Param("flag"),
-    "sde_sample_freq": Param("count", 1, 1_000_000, also=(-1,)),
+    "log_std_init": Param("rate", -10.0, 2.0, algos=PPO_LIKE),
+    "use_sde": Param("flag", algos=SB3_ALGOS),
+    "sde_sample_freq": Param("count", 1, 1_000_000, also=(-1,), algos=SB3_ALGOS),
     "buffer_size": Param("count", 1, 10**9, algos=OFF_POLICY),
     "learning_starts": Param("count", 0, 10**10, algos=OFF_POLICY),
     "tau": Param("rate", 0.0, 1.0, open_low=True, algos=OFF_POLICY),
@@ -193,22 +197,25 @@ HYPERPARAMETERS = {
     "n_sampled_goal": Param("count", 1, 100, algos=OFF_POLICY, needs=_HER),
     "goal_selection_strategy": Param("choice", also=("future", "final", "episode"), algos=OFF_POLICY, needs=_HER),
     "action_noise_std": Param("rate", 0.0, 10.0, algos=OFF_POLICY, needs=_NOISE),
-    "ent_coef": Param("rate", 0.0, 10.0, also=("auto",), prefix="auto_", algos=frozenset({"sac", "ppo"})),
+    "ent_coef": Param("rate", 0.0, 10.0, also=("auto",), prefix="auto_", algos=frozenset({"sac"}) | PPO_LIKE),
     "target_update_interval": Param("count", 1, 1_000_000, algos=frozenset({"sac"})),
     "target_entropy": Param("rate", -1e6, 1e6, also=("auto",), algos=frozenset({"sac"})),
     "use_sde_at_warmup": Param("flag", algos=frozenset({"sac"})),
     "policy_delay": Param("count", 1, 1000, algos=frozenset({"td3"})),
     "target_policy_noise": Param("rate", 0.0, 10.0, algos=frozenset({"td3"})),
     "target_noise_clip": Param("rate", 0.0, 10.0, algos=frozenset({"td3"})),
-    "n_steps": Param("count", 1, 10**7, algos=frozenset({"ppo"})),
-    "n_epochs": Param("count", 1, 1000, algos=frozenset({"ppo"})),
-    "gae_lambda": Param("rate", 0.0, 1.0, algos=frozenset({"ppo"})),
-    "clip_range": Param("rate", 0.0, 10.0, open_low=True, prefix="lin_", algos=frozenset({"ppo"})),
-    "clip_range_vf": Param("rate", 0.0, 10.0, open_low=True, algos=frozenset({"ppo"})),
-    "normalize_advantage": Param("flag", algos=frozenset({"ppo"})),
-    "vf_coef": Param("rate", 0.0, 10.0, algos=frozenset({"ppo"})),
-    "max_grad_norm": Param("rate", 0.0, 1e6, open_low=True, algos=frozenset({"ppo"})),
-    "target_kl": Param("rate", 0.0, 10.0, open_low=True, algos=frozenset({"ppo"})),
+    "n_steps": Param("count", 1, 10**7, algos=PPO_LIKE),
+    "n_epochs": Param("count", 1, 1000, algos=PPO_LIKE),
+    "gae_lambda": Param("rate", 0.0, 1.0, algos=PPO_LIKE),
+    "clip_range": Param("rate", 0.0, 10.0, open_low=True, prefix="lin_", algos=PPO_LIKE),
+    "clip_range_vf": Param("rate", 0.0, 10.0, open_low=True, algos=PPO_LIKE),
+    "normalize_advantage": Param("flag", algos=PPO_LIKE),
+    "vf_coef": Param("rate", 0.0, 10.0, algos=PPO_LIKE),
+    "max_grad_norm": Param("rate", 0.0, 1e6, open_low=True, algos=PPO_LIKE),
+    "target_kl": Param("rate", 0.0, 10.0, open_low=True, algos=PPO_LIKE),
+    "entropy_weight": Param("rate", 0.0, 100.0, algos=frozenset({"ar-eapo"})),
+    "e_lambda": Param("rate", 0.0, 1.0, algos=frozenset({"ar-eapo"})),
+    "rho_step": Param("rate", 0.0, 1.0, open_low=True, algos=frozenset({"ar-eapo"})),
 }
 
 #: hyperparameters that mean something only with another one set
@@ -219,8 +226,8 @@ _REQUIRES = {"n_sampled_goal": "her", "goal_selection_strategy": "her", "sde_sam
 #: where an algorithm takes a hyperparameter in another form (PPO's entropy coefficient is not learned; its
 #: networks are the policy and the value function, not Q-functions)
 _NARROWER = {
-    ("ppo", "ent_coef"): Param("rate", 0.0, 10.0, algos=frozenset({"ppo"})),
-    ("ppo", "net_arch"): Param("net_arch", networks=("pi", "vf")),
+    **{(a, "ent_coef"): Param("rate", 0.0, 10.0, algos=PPO_LIKE) for a in PPO_LIKE},
+    **{(a, "net_arch"): Param("net_arch", networks=("pi", "vf")) for a in PPO_LIKE},
 }
 
 
@@ -256,7 +263,7 @@ def check_together(algo: str, hyperparams: dict, n_envs: int, episode_steps: int
     """What a run's checked values must satisfy together: a PPO rollout of at least two samples
     (``n_steps * n_envs``), and with HER a ``learning_starts`` of at least one episode (``episode_steps``:
     relabelling samples only finished episodes)."""
-    if algo == "ppo" and hyperparams.get("n_steps", 2048) * n_envs < 2:
+    if algo in PPO_LIKE and hyperparams.get("n_steps", 2048) * n_envs < 2:
         raise RunError("PPO needs a rollout of at least 2 samples; raise --hp n_steps or --n-envs")
     starts = hyperparams.get("learning_starts", 100)
     if hyperparams.get("her") and episode_steps and starts < episode_steps:

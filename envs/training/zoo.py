@@ -71,6 +71,9 @@ def zoo_config(algo: str, env_kwargs: dict | None = None) -> dict:
 
     if algo not in ALGORITHMS:
         raise RunError(f"unknown algorithm {algo!r}; choose one of {', '.join(ALGORITHMS)}")
+    if not ALGORITHMS[algo].in_sb3:
+        zoo = ", ".join(name for name, a in ALGORITHMS.items() if a.in_sb3)
+        raise RunError(f"{algo} is mr-gym's own learner, not one rl-zoo3 knows ({zoo}); train it with mr-gym train")
     return {env_id: zoo_entry(env_id, algo, env_kwargs) for env_id in ENV_IDS}
 
 
