@@ -9,7 +9,7 @@ One module a job, imported one way (each only from those above it in this list):
   env's preset, the env's own values (:func:`load_hyperparams`, :func:`tuned_run`);
 - :mod:`.algorithms` — the one registry of algorithms (:data:`ALGORITHMS`) and how each is built and loaded;
 - :mod:`.average_reward` — :class:`~.average_reward.AverageRewardPPO`, PPO on the average reward with an entropy
-  advantage (AR-EAPO's objective, for the swing-ups; a Python class, not yet an ``--algo``);
+  advantage (AR-EAPO's objective, for the swing-ups; ``mr-gym train --algo ar-eapo``);
 - :mod:`.config` — :class:`RunConfig` (what a run trains: env, algorithm, steps, seed, env arguments,
   hyperparameters; it is the run folder's ``config.json``), :class:`TrainOptions` (how: evaluation
   sizes, threads, progress), env arguments and command-line pairs checked;
