@@ -3,6 +3,7 @@
     mr-gym train --env mr/Reach2R-v0 --algo sac --timesteps 50000 --seed 0 --out runs/reach2r-sac
     mr-gym train --resume runs/reach2r-sac     # after Ctrl-C or a crash: on to the run's total steps
     mr-gym train --env mr/ReachUR5-v0 --algo ppo --out runs/r --randomize payload_mass=[0,3]   # domain randomization
+    mr-gym train --env mr/PendubotSwingUp-v0 --algo ar-eapo --out runs/p --curriculum start=4   # stronger motors first
     mr-gym train --check --env mr/Reach2R-v0 --algo ppo --out runs/x   # check and build everything, write nothing
     mr-gym eval --run runs/reach2r-sac [--episodes 100] [--checkpoint STEPS]
     mr-gym render --run runs/reach2r-sac [--gif runs/reach2r-sac/policy.gif]
@@ -65,6 +66,10 @@ def parser() -> argparse.ArgumentParser:
                    help="an env argument, e.g. gravity_compensation=true")  # fmt: skip
     t.add_argument("--randomize", action="append", default=[], metavar="FIELD=VALUE",
                    help="randomize the arm each episode, e.g. payload_mass=[0,3] (docs/environments.md)")  # fmt: skip
+    t.add_argument("--curriculum", action="append", default=[], metavar="FIELD=VALUE",
+                   help="a torque curriculum: start=4 trains with 4 times the torque limits first, weakened to "
+                        "the env's as the policy succeeds (fields start, factor, threshold, every, episodes; "
+                        "start=1: none; docs/training.md)")  # fmt: skip
     t.add_argument("--eval-episodes", type=int, default=100)
     t.add_argument("--curve-points", type=int, default=20, help="learning-curve evaluations during training")
     t.add_argument("--curve-episodes", type=int, default=100,
@@ -114,7 +119,9 @@ def _run(args) -> None:
 
     if args.cmd == "train" and args.resume:
         given = [f"--{f}" for f in ("env", "algo", "out") if getattr(args, f) is not None]
-        given += [f"--{f.replace('_', '-')}" for f in ("hp", "env_kwarg", "randomize") if getattr(args, f)]
+        given += [
+            f"--{f.replace('_', '-')}" for f in ("hp", "env_kwarg", "randomize", "curriculum") if getattr(args, f)
+        ]
         if given:
             raise RunError(f"--resume continues a run as its config.json says; drop {', '.join(given)}")
         training.resume(args.resume, _options(args), check=args.check)
@@ -126,7 +133,7 @@ def _run(args) -> None:
             raise RunError(f"train needs {', '.join(missing)} (or --resume RUN)")
         config = RunConfig.tuned(
             args.env, args.algo, overrides=parse_pairs(args.hp, "--hp"), timesteps=args.timesteps, seed=args.seed,
-            n_envs=args.n_envs, env_kwargs=_env_kwargs(args),
+            n_envs=args.n_envs, env_kwargs=_env_kwargs(args), curriculum=parse_pairs(args.curriculum, "--curriculum"),
         )  # fmt: skip
         training.train(config, args.out, _options(args), check=args.check)
         if args.check:

@@ -25,10 +25,11 @@ mass at ``p`` adding ``m_p``, ``m_p p`` and ``m_p (p^T p 1 - p p^T)`` to the las
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from mr_gym.symbolic.checks import check_fields
 from mr_gym.symbolic.parameters import inertial_parameters, point_mass_parameters
 
 from .kernels import restart_noise
@@ -119,13 +120,7 @@ class Randomization:
         ``ValueError`` that lists them)."""
         if value is None or isinstance(value, cls):
             return value
-        if not isinstance(value, dict):
-            raise ValueError(f"randomize must be a Randomization, a dict of its fields or None; got {value!r}")
-        names = [f.name for f in fields(cls)]
-        unknown = sorted(str(k) for k in value if k not in names)
-        if unknown:
-            raise ValueError(f"randomize: unknown field(s) {', '.join(unknown)}; the fields are {', '.join(names)}")
-        return cls(**value)
+        return cls(**check_fields("randomize", value, cls, "a Randomization, a dict of its fields or None"))
 
     def to_dict(self) -> dict:
         """The fields as plain lists and numbers (JSON, TOML)."""

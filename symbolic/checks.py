@@ -5,11 +5,21 @@ robots' checks and the derivation's identities."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 
-__all__ = ["LARGEST", "check_count", "check_flag", "check_number", "check_vector", "decide_zero", "expands_to_zero"]
+__all__ = [
+    "LARGEST",
+    "check_count",
+    "check_fields",
+    "check_flag",
+    "check_number",
+    "check_vector",
+    "decide_zero",
+    "expands_to_zero",
+]
 
 
 #: the largest weight, cost or time an argument may take: the rewards and clocks built from them stay finite
@@ -62,6 +72,19 @@ def check_vector(name: str, value, shape: tuple) -> np.ndarray:
     if not np.all(np.isfinite(a)) or np.abs(a).max(initial=0.0) > LARGEST:
         raise ValueError(f"{name} contains NaN or infinite entries, or one beyond {LARGEST:g}: {a.tolist()}")
     return a
+
+
+def check_fields(name: str, value, cls, what: str) -> dict:
+    """``value`` as keyword arguments of the dataclass ``cls``: a dict whose keys are all its fields' names; else a
+    ``ValueError`` that names ``name`` (``what``: the values it takes, for the message) or the unknown keys, and
+    lists the fields."""
+    if not isinstance(value, dict):
+        raise ValueError(f"{name} must be {what}; got {value!r}")
+    names = [f.name for f in dataclasses.fields(cls)]
+    unknown = sorted(str(k) for k in value if k not in names)
+    if unknown:
+        raise ValueError(f"{name}: unknown field(s) {', '.join(unknown)}; the fields are {', '.join(names)}")
+    return value
 
 
 def expands_to_zero(expr, tol: float = 1e-10) -> bool:

@@ -139,6 +139,33 @@ def test_a_saved_learner_loads_with_its_averages_and_entropy_critic_and_trains_o
     assert back.rho_r != model.rho_r  # it trained on, moving its average
 
 
+def test_a_state_dependent_spread_starts_as_the_constant_one_and_then_differs_across_states(tmp_path):
+    """``state_dependent_std``: the spread is a head of the policy network (AR-EAPO's). It starts at
+    ``exp(log_std_init)`` at every state, learning makes it a function of the state, and it survives a save."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    torch.set_num_threads(1)
+    venv = DummyVecEnv([lambda: gym.make("mr/PendubotSwingUp-v0") for _ in range(2)])
+    kwargs = {"net_arch": [16], "log_std_init": -1.0, "state_dependent_std": True}
+    model = AverageRewardPPO("MlpPolicy", venv, n_steps=64, batch_size=64, policy_kwargs=kwargs, seed=2)
+    obs = torch.as_tensor(np.random.default_rng(0).uniform(-1, 1, (50, *venv.observation_space.shape)),
+                          dtype=torch.float32)  # fmt: skip
+
+    def spread(m):
+        with torch.no_grad():
+            return m.policy.get_distribution(obs).distribution.stddev.numpy()
+
+    np.testing.assert_allclose(spread(model), math.exp(-1.0), rtol=1e-6)
+    model.learn(512)
+    after = spread(model)
+    assert after.std() > 1e-4  # no longer one number for every state
+    model.save(tmp_path / "m")
+    np.testing.assert_array_equal(spread(AverageRewardPPO.load(tmp_path / "m", env=venv)), after)
+    plain = AverageRewardPPO("MlpPolicy", venv, n_steps=64, batch_size=64, policy_kwargs={"net_arch": [16]}, seed=2)
+    plain.learn(128)
+    assert spread(plain).std() < 1e-6  # the default: one parameter, as SB3's (float32 rounding only)
+
+
 @pytest.mark.parametrize(
     "kwargs",
     [
@@ -212,7 +239,8 @@ def test_its_settings_are_its_own_on_the_command_line(tmp_path, capsys):
 
     base = ["train", "--env", "mr/Reach2R-v0", "--timesteps", "100", "--out", str(tmp_path / "x"), "--check"]
     for algo, hp, why in (("ppo", "entropy_weight=1", "it is ar-eapo's"), ("ar-eapo", "use_sde=true", "ppo/sac/td3"),
-                          ("ar-eapo", "rho_step=0", "rho_step takes a finite number in \\(0, 1\\]")):  # fmt: skip
+                          ("ar-eapo", "rho_step=0", "rho_step takes a finite number in \\(0, 1\\]"),
+                          ("ppo", "state_dependent_std=true", "it is ar-eapo's")):  # fmt: skip
         with pytest.raises(SystemExit) as e:
             cli.main([*base, "--algo", algo, "--hp", hp])
         assert e.value.code == 2

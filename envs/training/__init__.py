@@ -10,15 +10,18 @@ One module a job, imported one way (each only from those above it in this list):
 - :mod:`.algorithms` — the one registry of algorithms (:data:`ALGORITHMS`) and how each is built and loaded;
 - :mod:`.average_reward` — :class:`~.average_reward.AverageRewardPPO`, PPO on the average reward with an entropy
   advantage (AR-EAPO's objective, for the swing-ups; ``mr-gym train --algo ar-eapo``);
+- :mod:`.curriculum` — :class:`~.curriculum.TorqueCurriculum`, a run's torque limits started stronger than the
+  env's and weakened as the policy succeeds (``mr-gym train --curriculum``), and the live physics it changes;
 - :mod:`.config` — :class:`RunConfig` (what a run trains: env, algorithm, steps, seed, env arguments,
-  hyperparameters; it is the run folder's ``config.json``), :class:`TrainOptions` (how: evaluation
+  hyperparameters, curriculum; it is the run folder's ``config.json``), :class:`TrainOptions` (how: evaluation
   sizes, threads, progress), env arguments and command-line pairs checked;
 - :mod:`.vecenv` — the vector env a run trains on (:func:`make_vec_env`);
 - :mod:`.rundir` — the run folder: its layout, ``state.json``, checks before writing (folders, files, JSON
   shapes, a model's spaces), :func:`load_run`;
 - :mod:`.evaluation` — :func:`compare` (trained vs model-based vs random), :func:`evaluate_run`,
   :func:`render_run`;
-- :mod:`.callbacks` — the learning curve (``curve.json``, :func:`time_to`) and checkpoints;
+- :mod:`.callbacks` — the learning curve (``curve.json``, :func:`time_to`), checkpoints and the torque
+  curriculum's checks (``curriculum.json``);
 - :mod:`.plots` — :func:`plot_curves`;
 - :mod:`.commands` — :func:`train`, :func:`resume` (an interrupted or crashed run, to its total steps; either
   with ``check=True``: checked and built, nothing written), :func:`train_command`;

@@ -12,7 +12,8 @@ rollout). The averages are driven by the advantages, as AR-EAPO's are (``use_adv
 
 As the competition's code has it (``double_pendulum/controller/AR_EAPO/ar_eapo.py``, read for reference): the
 policy a squashed Gaussian (:class:`SquashedGaussianPolicy`), with three differences: its spread is a parameter
-of its own, not a head of the policy network (state independent, as SB3's); the entropy critic is a network of
+of its own by default, not a head of the policy network (state independent, as SB3's; ``state_dependent_std=True``
+in ``policy_kwargs`` makes it theirs, a linear head on the policy network's last layer); the entropy critic is a network of
 its own, as the value network is built (their option ``use_shared_entropy_net = False``), trained on its own
 after PPO's epochs; and a time-limit truncation bootstraps the reward stream only (SB3's ``gamma V(s_T)``), not
 the entropy stream.
@@ -35,7 +36,15 @@ from stable_baselines3.common.preprocessing import get_action_dim
 from stable_baselines3.common.utils import obs_as_tensor
 from torch import nn
 
-__all__ = ["AR_EAPO", "AR_EAPO_POLICY", "AverageRewardPPO", "SquashedGaussianPolicy", "gae", "moving_average_step"]
+__all__ = [
+    "AR_EAPO",
+    "AR_EAPO_POLICY",
+    "LOG_STD_RANGE",
+    "AverageRewardPPO",
+    "SquashedGaussianPolicy",
+    "gae",
+    "moving_average_step",
+]
 
 #: AR-EAPO's PPO settings for the Pendubot (``examples/reinforcement_learning/AR_EAPO/config.yaml`` of
 #: dfki-ric-underactuated-lab/double_pendulum; 64 envs, 50 M steps there)
@@ -44,6 +53,8 @@ AR_EAPO = {"learning_rate": 5e-4, "n_steps": 128, "batch_size": 1024, "n_epochs"
 #: and its networks (ReLU: :class:`SquashedGaussianPolicy`'s default): the policy [256, 256], the critics
 #: [512, 512], the initial spread exp(-1). ``mr-gym train --algo ar-eapo`` takes both from ``hyperparams.toml``.
 AR_EAPO_POLICY = {"net_arch": {"pi": [256, 256], "vf": [512, 512]}, "log_std_init": -1.0}
+#: the range a state-dependent log standard deviation is clamped to (SAC's, in SB3)
+LOG_STD_RANGE = (-20.0, 2.0)
 
 
 def gae(rewards, values, last_values, episode_starts, last_dones, gamma: float, lam: float) -> np.ndarray:
@@ -79,16 +90,36 @@ class SquashedGaussianPolicy(ActorCriticPolicy):
     entropy of a Gaussian that the env clips into [-1, 1] grows without end as its spread does, at no cost in the
     env (the actions pile up at the limits), so a learner paid for entropy would widen it without end; a squashed
     Gaussian's entropy is at most ``log 2`` an action dimension. ``MlpPolicy`` of :class:`AverageRewardPPO`; ReLU
-    unless ``activation_fn`` is given, as AR-EAPO's networks."""
+    unless ``activation_fn`` is given, as AR-EAPO's networks. ``state_dependent_std``: the log standard deviation
+    a linear head of the policy network (clamped to :data:`LOG_STD_RANGE`), as AR-EAPO's, instead of one
+    parameter."""
 
-    def __init__(self, *args, **kwargs):
+    def __init__(self, *args, state_dependent_std: bool = False, **kwargs):
         kwargs.setdefault("activation_fn", nn.ReLU)  # AR-EAPO's (SB3's default is tanh)
+        self.state_dependent_std = bool(state_dependent_std)
         super().__init__(*args, **kwargs)
         self._squash_output = True  # actions are in [-1, 1] already: SB3 unscales them, never clips
 
     def _build(self, lr_schedule) -> None:
         self.action_dist = SquashedDiagGaussianDistribution(get_action_dim(self.action_space))
         super()._build(lr_schedule)  # a DiagGaussian's mean head and log_std, which the squashed one takes
+        if self.state_dependent_std:
+            # the spread a head of the policy network, as AR-EAPO's: it starts at exp(log_std_init) everywhere
+            # (weights 0) and can then narrow where precision pays (the catch at the top) and stay wide elsewhere
+            self.log_std_net = nn.Linear(self.mlp_extractor.latent_dim_pi, get_action_dim(self.action_space))
+            nn.init.zeros_(self.log_std_net.weight)
+            nn.init.constant_(self.log_std_net.bias, self.log_std_init)
+            self.log_std.requires_grad_(False)  # SB3's parameter, unused
+            self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)
+
+    def _get_action_dist_from_latent(self, latent_pi: th.Tensor):
+        if not self.state_dependent_std:
+            return super()._get_action_dist_from_latent(latent_pi)
+        log_std = th.clamp(self.log_std_net(latent_pi), LOG_STD_RANGE[0], LOG_STD_RANGE[1])
+        return self.action_dist.proba_distribution(self.action_net(latent_pi), log_std)
+
+    def _get_constructor_parameters(self) -> dict:
+        return {**super()._get_constructor_parameters(), "state_dependent_std": self.state_dependent_std}
 
 
 class _DeferredBuffer(RolloutBuffer):

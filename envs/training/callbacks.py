@@ -1,4 +1,5 @@
-"""The callbacks a run learns with: the learning curve (``curve.json``) and checkpoints (``checkpoints/``)."""
+"""The callbacks a run learns with: the learning curve (``curve.json``), checkpoints (``checkpoints/``) and a torque
+curriculum (``curriculum.json``)."""
 
 from __future__ import annotations
 
@@ -7,13 +8,16 @@ import os
 import time
 from pathlib import Path
 
+import numpy as np
+
 from ..baselines import evaluate
 from .config import RunConfig
+from .curriculum import CHECK_SEEDS, TorqueCurriculum, live_physics, scaled_policy
 from .evaluation import deterministic_policy
 from .rundir import checkpoint_path, write_state
 from .vecenv import training_env_kwargs
 
-__all__ = ["checkpoint_callback", "curve_callback", "time_to"]
+__all__ = ["checkpoint_callback", "curriculum_callback", "curve_callback", "time_to"]
 
 
 def time_to(points, success: float = 0.9) -> dict | None:
@@ -93,3 +97,54 @@ def checkpoint_callback(out: Path, every: int, off_policy: bool):
             write_state(out, checkpoint=steps, replay_buffer_steps=steps if off_policy else None)
 
     return Checkpoints()
+
+
+def curriculum_callback(config: RunConfig, out: Path, curriculum: TorqueCurriculum, scale: float | None = None):
+    """The SB3 callback that carries out ``curriculum`` on a run (``scale``: where a resumed run stands; default
+    ``curriculum.start``). It sets the training env's limits when training starts and checks after each rollout
+    once ``every`` steps have passed."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class TorqueCurriculumCallback(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.scale = max(1.0, float(curriculum.start if scale is None else scale))
+            self.nominal = self.physics = None
+            self.next = 0
+            path = out / "curriculum.json"
+            self.points = json.loads(path.read_text()) if scale is not None and path.is_file() else []
+
+        def _on_training_start(self):
+            self.physics = live_physics(self.training_env)
+            self.nominal = self.physics.tau_limits.copy()
+            self._apply()
+            self.next = self.model.num_timesteps + curriculum.every
+
+        def _apply(self):
+            self.physics.tau_limits[:] = self.nominal * self.scale
+            self.logger.record("curriculum/torque_scale", self.scale)
+
+        def _on_step(self):
+            return True
+
+        def _on_rollout_end(self):
+            if self.scale <= 1.0 or self.model.num_timesteps < self.next:
+                return
+            self.next = self.model.num_timesteps + curriculum.every
+            t = time.perf_counter()
+            r = evaluate(config.env, scaled_policy(deterministic_policy(self.model), self.scale),
+                         episodes=curriculum.episodes, seed=config.seed + CHECK_SEEDS, batched=True,
+                         **training_env_kwargs(config.env_kwargs))  # fmt: skip
+            before, self.scale = self.scale, curriculum.next_scale(self.scale, r["success_rate"])
+            self.points.append({"timesteps": int(self.model.num_timesteps), "scale": before,
+                                "success_rate": r["success_rate"], "next_scale": self.scale,
+                                "check_seconds": round(time.perf_counter() - t, 2)})  # fmt: skip
+            (out / "curriculum.json").write_text(json.dumps(self.points, indent=1))
+            if self.scale != before:
+                self._apply()
+                write_state(out, torque_scale=self.scale)
+                limits = np.array2string(self.physics.tau_limits, precision=1, separator=", ")
+                print(f"curriculum: {r['success_rate']:.0%} succeed at {before:.2f} times the env's torque limits "
+                      f"({self.model.num_timesteps:,} steps); now {self.scale:.2f} times: {limits} N m", flush=True)  # fmt: skip
+
+    return TorqueCurriculumCallback()

@@ -16,11 +16,12 @@ import gymnasium as gym
 
 from ..baselines import table
 from .algorithms import ALGORITHMS
-from .callbacks import checkpoint_callback, curve_callback, time_to
+from .callbacks import checkpoint_callback, curriculum_callback, curve_callback, time_to
 from .config import RunConfig, TrainOptions
+from .curriculum import TorqueCurriculum
 from .errors import RunError, RunInterrupted
 from .evaluation import compare, policy_gif
-from .hyperparams import load_hyperparams
+from .hyperparams import load_hyperparams, tuned_curriculum
 from .plots import plot_curves
 from .rundir import (
     check_writable,
@@ -79,22 +80,34 @@ def train_command(config: RunConfig | dict, out) -> str:
             parts.append(_item("--env-kwarg", k, v))
     defaults = load_hyperparams(config["env"], config["algo"])
     parts += [_item("--hp", k, v) for k, v in config["hyperparams"].items() if defaults.get(k) != v]
+    # the curriculum's fields that differ from the table's (filled in with the defaults; start always, if none)
+    table = TorqueCurriculum.from_dict(tuned_curriculum(config["env"], config["algo"]))
+    reference = table.to_dict() if table is not None else {**TorqueCurriculum().to_dict(), "start": None}
+    own = config.get("curriculum") or {}
+    if table is not None and not own:
+        parts.append(_item("--curriculum", "start", 1))  # the table's curriculum turned off
+    parts += [_item("--curriculum", k, v) for k, v in own.items() if reference[k] != v]
     return " ".join(parts)
 
 
-def _learn(model, config: RunConfig, out: Path, options: TrainOptions, curve, wall_before: float) -> float:
-    """Learn up to ``config.timesteps`` in total; on Ctrl-C save the model (and replay buffer) and raise
-    :class:`RunInterrupted`. Returns the wall time of all the run's training so far."""
+def _learn(model, config: RunConfig, out: Path, options: TrainOptions, curve, wall_before: float,
+           torque_scale: float | None = None) -> float:  # fmt: skip
+    """Learn up to ``config.timesteps`` in total (with the config's torque curriculum, from ``torque_scale`` if
+    resumed); on Ctrl-C save the model (and replay buffer) and raise :class:`RunInterrupted`. Returns the wall time
+    of all the run's training so far."""
     from stable_baselines3.common.callbacks import CallbackList
 
     algo = ALGORITHMS[config.algo]
     every = max(config.timesteps // options.curve_points, 1)
-    ckpt = checkpoint_callback(out, max(every // config.n_envs, 1), algo.off_policy)
+    callbacks = [curve, checkpoint_callback(out, max(every // config.n_envs, 1), algo.off_policy)]
+    curriculum = TorqueCurriculum.from_dict(config.curriculum)
+    if curriculum is not None:
+        callbacks.append(curriculum_callback(config, out, curriculum, torque_scale))
     remaining = config.timesteps - model.num_timesteps
     write_state(out, status="training")
     t0 = time.perf_counter()
     try:
-        model.learn(remaining, callback=CallbackList([curve, ckpt]), progress_bar=options.progress,
+        model.learn(remaining, callback=CallbackList(callbacks), progress_bar=options.progress,
                     reset_num_timesteps=model.num_timesteps == 0)  # fmt: skip
     except KeyboardInterrupt:
         wall = wall_before + time.perf_counter() - t0
@@ -230,5 +243,6 @@ def resume(run, options: TrainOptions | None = None, *, check: bool = False) -> 
     curve.points = points
     curve.next = (points[-1]["timesteps"] + every) if points else 0
     curve.seconds_before = float(state.get("train_seconds", points[-1]["seconds"] if points else 0.0))
-    wall = _learn(model, config, out, options, curve, float(state.get("wall_seconds", 0.0)))
+    wall = _learn(model, config, out, options, curve, float(state.get("wall_seconds", 0.0)),
+                  state.get("torque_scale", config.curriculum.get("start")))  # fmt: skip
     return _finish(model, config, out, options, curve, wall)

@@ -17,8 +17,9 @@ import gymnasium as gym
 from .. import ALL_IDS
 from ..randomization import Randomization
 from .algorithms import ALGORITHMS
+from .curriculum import TorqueCurriculum
 from .errors import RunError
-from .hyperparams import load_hyperparams, toml_loads, tuned_env_kwargs, tuned_run
+from .hyperparams import load_hyperparams, toml_loads, tuned_curriculum, tuned_env_kwargs, tuned_run
 from .limits import check_hyperparams, check_run_count, check_together
 
 __all__ = ["RunConfig", "TrainOptions", "check_env_kwargs", "env_arguments", "parse_pairs"]
@@ -144,7 +145,8 @@ def _env_value(env_id: str, key: str, value, allowed: set):
 class RunConfig:
     """What one training run trains; saved as the run folder's ``config.json``, from which it is rebuilt.
 
-    ``hyperparams`` are complete (the tuned defaults with any overrides merged in: :meth:`tuned`).
+    ``hyperparams`` are complete (the tuned defaults with any overrides merged in: :meth:`tuned`). ``curriculum``
+    is a :class:`~.curriculum.TorqueCurriculum`'s fields, all of them, or empty (none).
     """
 
     env: str
@@ -154,6 +156,7 @@ class RunConfig:
     n_envs: int = 1
     env_kwargs: dict = field(default_factory=dict)
     hyperparams: dict = field(default_factory=dict)
+    curriculum: dict = field(default_factory=dict)
 
     def __post_init__(self):
         if self.env not in ALL_IDS:
@@ -165,6 +168,10 @@ class RunConfig:
         object.__setattr__(self, "env_kwargs", check_env_kwargs(self.env, self.env_kwargs))
         object.__setattr__(self, "hyperparams", check_hyperparams(self.algo, self.hyperparams))
         check_together(self.algo, self.hyperparams, self.n_envs, gym.spec(self.env).max_episode_steps)
+        curriculum = TorqueCurriculum.from_dict(self.curriculum)
+        if curriculum is not None and self.env_kwargs.get("control") == "velocity":
+            raise RunError("a torque curriculum needs control=torque: under control=velocity no torque is limited")
+        object.__setattr__(self, "curriculum", curriculum.to_dict() if curriculum is not None else {})
 
     @classmethod
     def tuned(cls, env: str, algo: str, *, overrides: dict | None = None, **fields) -> RunConfig:
@@ -175,6 +182,10 @@ class RunConfig:
             if fields.get(key) is None:
                 fields[key] = value
         fields["env_kwargs"] = {**tuned_env_kwargs(env, algo), **(fields.get("env_kwargs") or {})}
+        own = fields.get("curriculum") or {}
+        if not isinstance(own, dict):
+            raise RunError(f"curriculum must be a table of start, factor, threshold, every, episodes; got {own!r}")
+        fields["curriculum"] = {**tuned_curriculum(env, algo), **own}
         return cls(env=env, algo=algo, hyperparams=load_hyperparams(env, algo, overrides), **fields)
 
     def to_dict(self) -> dict:
@@ -182,9 +193,12 @@ class RunConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> RunConfig:
-        """The config a ``config.json`` holds: a JSON object with exactly the seven fields, each checked as the
-        command line's values are; anything else is a :class:`RunError` naming what is wrong."""
+        """The config a ``config.json`` holds: a JSON object with exactly the eight fields, each checked as the
+        command line's values are (a run written before ``curriculum`` existed may lack it: none); anything else is
+        a :class:`RunError` naming what is wrong."""
         names = [f.name for f in dataclass_fields(cls)]
+        if isinstance(d, dict) and "curriculum" not in d:
+            d = {**d, "curriculum": {}}
         if not isinstance(d, dict):
             raise RunError(f"a run config is a JSON object of {', '.join(names)}; got a {type(d).__name__}")
         missing = [k for k in names if k not in d]

@@ -174,12 +174,13 @@ _HER = "hindsight experience replay (her = true), which needs an off-policy algo
 _NOISE = "action noise, which needs an off-policy algorithm (sac, td3)"
 
 #: the hyperparameters that are the policy's keywords (SB3's ``policy_kwargs``), not the algorithm's
-POLICY_KWARGS = ("net_arch", "log_std_init")
+POLICY_KWARGS = ("net_arch", "log_std_init", "state_dependent_std")
 
 #: every hyperparameter ``mr-gym train`` takes; the SB3 constructor keyword of the same name unless
 #: one of :data:`POLICY_KWARGS`, ``her``, ``n_sampled_goal``, ``goal_selection_strategy`` or ``action_noise_std``
 #: (translated by :meth:`~.algorithms.Algorithm.build`). ``log_std_init`` is the Gaussian policy's initial log
-#: standard deviation (SB3's default 0: a standard deviation of 1, the whole action range)
+#: standard deviation (SB3's default 0: a standard deviation of 1, the whole action range); ``state_dependent_std``
+#: makes ar-eapo's spread a head of the policy network (:class:`~.average_reward.SquashedGaussianPolicy`)
 HYPERPARAMETERS = {
     "learning_rate": Param("rate", 0.0, 1.0, open_low=True, prefix="lin_"),
     "gamma": Param("rate", 0.0, 1.0),
@@ -216,6 +217,7 @@ HYPERPARAMETERS = {
     "entropy_weight": Param("rate", 0.0, 100.0, algos=frozenset({"ar-eapo"})),
     "e_lambda": Param("rate", 0.0, 1.0, algos=frozenset({"ar-eapo"})),
     "rho_step": Param("rate", 0.0, 1.0, open_low=True, algos=frozenset({"ar-eapo"})),
+    "state_dependent_std": Param("flag", algos=frozenset({"ar-eapo"})),
 }
 
 #: hyperparameters that mean something only with another one set

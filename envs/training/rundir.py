@@ -105,6 +105,8 @@ def prepare_folder(out: Path, config: dict, force: bool):
     if not old.exists():
         raise RunError(f"{out} is not empty and holds no mr-gym run; choose another --out")
     prev = read_json(old, "run config")
+    if isinstance(prev, dict) and "curriculum" not in prev:  # a run written before curriculum existed: none
+        prev = {**prev, "curriculum": {}}
     if prev != config:
         diff = sorted(str(k) for k in set(prev) | set(config) if prev.get(k) != config.get(k))
         raise RunError(
@@ -121,7 +123,7 @@ def prepare_folder(out: Path, config: dict, force: bool):
 
 #: what ``state.json`` may hold: each field's type
 _STATE_FIELDS = {"status": str, "timesteps": int, "checkpoint": int, "replay_buffer_steps": int,
-                 "wall_seconds": float, "train_seconds": float}  # fmt: skip
+                 "wall_seconds": float, "train_seconds": float, "torque_scale": float}  # fmt: skip
 
 
 def read_state(out: Path) -> dict:

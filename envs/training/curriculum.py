@@ -1,0 +1,113 @@
+"""A torque curriculum: a run's motors start stronger than the env's and are weakened towards the env's own
+each time the policy succeeds at the strength it has (``mr-gym train --curriculum start=4``). The callback that carries it out is
+:func:`~.callbacks.curriculum_callback`.
+
+Why: on the swing-ups the motor is too weak to lift the arm (the Pendubot's shoulder has 0.41 of the torque
+that holds its arm straight out), so the policy must pump energy over several swings before it ever sees the
+top, and it never learns the catch there (docs/training.md, the swing-ups' notes). With four times the torque it
+lifts the arm and learns to balance it in a few million steps; the balance is kept while the motor is weakened
+step by step, and the swing grows as it must.
+
+The schedule is driven by the deterministic policy's success, not by the step count: every ``every`` steps it
+runs ``episodes`` seeded episodes (seeds ``seed + 20000`` on) at the limits it trains with, and if at least
+``threshold`` of them succeed the limits are multiplied by ``factor``, never below the env's own (scale 1).
+Each check is counted as training time (it decides what is trained next). The scale is kept in the run's
+``state.json`` (``torque_scale``) so that ``mr-gym train --resume`` goes on from it, and each check is a point
+of ``curriculum.json``. The learning curve and every evaluation of the run are at the env's own limits.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+from mr_gym.symbolic.checks import check_fields
+
+from .errors import RunError
+
+__all__ = ["CHECK_SEEDS", "TorqueCurriculum", "live_physics", "scaled_policy"]
+
+#: the evaluation seeds of the curriculum's checks start here (past the run's seed; the curve's are at 10000)
+CHECK_SEEDS = 20_000
+
+
+@dataclass(frozen=True)
+class TorqueCurriculum:
+    """The schedule of a run's torque limits, as multiples (the *scale*) of the env's own.
+
+    ``start`` (>= 1): the first scale; ``factor`` (0 < factor < 1): what a passed check multiplies it by;
+    ``threshold`` (0-1]: the deterministic policy's success at the current scale that passes a check;
+    ``every``: steps between checks; ``episodes``: seeded episodes a check runs.
+    """
+
+    start: float = 4.0
+    factor: float = 0.9
+    threshold: float = 0.8
+    every: int = 500_000
+    episodes: int = 64
+
+    def __post_init__(self):
+        _number("start", self.start, 1.0, 100.0, "from 1 (the env's own limits) to 100")
+        _number("factor", self.factor, 0.0, 1.0, "between 0 and 1, both excluded", open_low=True, open_high=True)
+        _number("threshold", self.threshold, 0.0, 1.0, "in (0, 1]", open_low=True)
+        _count("every", self.every, 1, 10**10)
+        _count("episodes", self.episodes, 1, 10_000)
+        for name in ("start", "factor", "threshold"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+
+    @classmethod
+    def from_dict(cls, d) -> TorqueCurriculum | None:
+        """A run config's ``curriculum`` table (missing fields the defaults), checked; ``None`` for no curriculum:
+        ``{}``, ``None`` or ``start = 1`` (the env's own limits from the first step)."""
+        if d is None or d == {}:
+            return None
+        try:
+            d = check_fields("curriculum", d, cls, "a table of start, factor, threshold, every, episodes")
+        except ValueError as e:
+            raise RunError(str(e)) from None
+        curriculum = cls(**d)
+        return curriculum if curriculum.start > 1.0 else None
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def next_scale(self, scale: float, success: float) -> float:
+        """The scale after a check whose success rate was ``success``: lowered by ``factor`` (not below 1) if it
+        reached ``threshold``, else kept."""
+        return max(1.0, scale * self.factor) if success >= self.threshold else scale
+
+
+def _number(name, value, low, high, what, open_low=False, open_high=False):
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    ok = ok and (value > low if open_low else value >= low) and (value < high if open_high else value <= high)
+    if not ok:
+        raise RunError(f"curriculum {name} must be a number {what}; got {value!r}")
+
+
+def _count(name, value, low, high):
+    if not (isinstance(value, int) and not isinstance(value, bool) and low <= value <= high):
+        raise RunError(f"curriculum {name} must be a whole number from {low:,} to {high:,}; got {value!r}")
+
+
+def live_physics(venv):
+    """The batched physics a training vector env steps (under SB3's wrappers: ``VecMonitor``, ...): the native
+    vector env's, or the one env's of a ``DummyVecEnv``."""
+    while hasattr(venv, "venv") and not hasattr(venv.venv, "task"):  # SB3's VecEnvWrapper chain
+        venv = venv.venv
+    if hasattr(venv, "venv") and hasattr(venv.venv, "task"):  # SB3VecEnv: the native vector env inside
+        return venv.venv.task.physics
+    if hasattr(venv, "envs"):  # DummyVecEnv of one mr-gym env
+        return venv.envs[0].unwrapped.task.physics
+    raise RunError(f"a torque curriculum needs an mr-gym env's physics; {type(venv).__name__} has none")
+
+
+def scaled_policy(policy_factory, scale: float):
+    """A policy factory (as :func:`~mr_gym.envs.baselines.evaluate` takes) that first multiplies the env's torque
+    limits by ``scale``: the env is built, handed to the factory, and only then reset and stepped."""
+
+    def make(env):
+        physics = env.unwrapped.task.physics if hasattr(env, "unwrapped") else env.task.physics
+        physics.tau_limits[:] = physics.tau_limits * scale
+        return policy_factory(env)
+
+    return make

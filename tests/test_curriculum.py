@@ -1,0 +1,161 @@
+"""The torque curriculum (``mr-gym train --curriculum``): its schedule, the live limits it changes, its checks, its
+state across a resume, and its errors."""
+
+from __future__ import annotations
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from mr_gym.envs import cli, training
+from mr_gym.envs.baselines import evaluate
+from mr_gym.envs.training import RunConfig, RunError, callbacks
+from mr_gym.envs.training.curriculum import TorqueCurriculum, live_physics, scaled_policy
+
+PENDUBOT = "mr/PendubotSwingUp-v0"
+
+
+def test_the_schedule_lowers_by_its_factor_on_success_and_stops_at_the_env_limits():
+    c = TorqueCurriculum(start=4.0, factor=0.5, threshold=0.75)
+    assert c.next_scale(4.0, 0.75) == 2.0  # the threshold itself passes
+    assert c.next_scale(4.0, 0.74) == 4.0
+    assert c.next_scale(1.5, 1.0) == 1.0  # never below the env's own limits
+    scale, steps = c.start, 0
+    while scale > 1.0:
+        scale, steps = c.next_scale(scale, 1.0), steps + 1
+    assert steps == 2  # 4 -> 2 -> 1
+    assert TorqueCurriculum.from_dict({}) is None and TorqueCurriculum.from_dict({"start": 1}) is None
+
+
+@pytest.mark.parametrize(
+    ("table", "match"),
+    [
+        ({"start": 0.5}, "start must be a number from 1"),
+        ({"start": float("nan")}, "start must be a number"),
+        ({"factor": 1.0}, "factor must be a number between 0 and 1"),
+        ({"factor": 0}, "factor must be a number between 0 and 1"),
+        ({"threshold": 0}, r"threshold must be a number in \(0, 1\]"),
+        ({"threshold": "high"}, "threshold must be a number"),
+        ({"every": 0}, "every must be a whole number"),
+        ({"episodes": 2.5}, "episodes must be a whole number"),
+        ({"start": True}, "start must be a number"),
+        ({"speed": 2}, "unknown field.* speed; the fields are start, factor, threshold, every, episodes"),
+        ([2], "curriculum must be a table"),
+    ],
+)
+def test_bad_curricula_are_named(table, match):
+    with pytest.raises(RunError, match=match):
+        RunConfig.tuned(PENDUBOT, "ar-eapo", curriculum=table)
+
+
+def test_a_curriculum_needs_torque_control():
+    with pytest.raises(RunError, match="needs control=torque"):
+        RunConfig.tuned("mr/Reach2R-v0", "ppo", env_kwargs={"control": "velocity"}, curriculum={"start": 2})
+
+
+def _states(venv, steps=60):
+    """The observations of ``steps`` steps of full positive torque from the seeded starts, stacked."""
+    venv.reset()
+    return np.stack([venv.step(np.ones((venv.num_envs, 1)))[0] for _ in range(steps)])
+
+
+@pytest.mark.parametrize("n_envs", [4, 1])
+def test_the_live_limits_move_the_arm_as_an_arm_built_with_them(n_envs):
+    """The oracle: the same env built with twice the shoulder's limit (``robot_kwargs``); a live change of the
+    training env's limits must step exactly as it does."""
+    kwargs = gym.spec(PENDUBOT).kwargs["robot_kwargs"]
+    stronger = {"robot_kwargs": {**kwargs, "tau_limits": [2 * t for t in kwargs["tau_limits"]]}}
+    live = training.make_vec_env(PENDUBOT, n_envs, seed=3)
+    physics = live_physics(live)
+    physics.tau_limits[:] = 2 * physics.tau_limits
+    built = training.make_vec_env(PENDUBOT, n_envs, seed=3, env_kwargs=stronger)
+    plain = training.make_vec_env(PENDUBOT, n_envs, seed=3)
+    a, b, c = _states(live), _states(built), _states(plain)
+    np.testing.assert_array_equal(a, b)
+    assert np.abs(a - c).max() > 0.1  # and the change matters
+
+
+def test_a_check_at_a_scale_is_an_evaluation_of_the_arm_built_with_that_scale():
+    kwargs = gym.spec(PENDUBOT).kwargs["robot_kwargs"]
+    stronger = {"robot_kwargs": {**kwargs, "tau_limits": [3 * t for t in kwargs["tau_limits"]]}}
+    push = lambda env: lambda obs: np.ones((len(obs), 1))  # noqa: E731 - a policy factory
+    scaled = evaluate(PENDUBOT, scaled_policy(push, 3.0), episodes=4, seed=5, batched=True)
+    built = evaluate(PENDUBOT, push, episodes=4, seed=5, batched=True, **stronger)
+    plain = evaluate(PENDUBOT, push, episodes=4, seed=5, batched=True)
+    assert scaled["mean_return"] == built["mean_return"] != plain["mean_return"]
+
+
+class _Model:
+    """What the callback reads of a model: its env, logger and steps (``predict`` is not reached: evaluate is
+    replaced)."""
+
+    def __init__(self, venv):
+        from stable_baselines3.common.logger import configure
+
+        self.venv, self.num_timesteps, self.logger = venv, 0, configure(None, [])
+
+    def get_env(self):
+        return self.venv
+
+
+def _run_callback(tmp_path, monkeypatch, successes, scale=None, every=100):
+    """The curriculum callback on a Pendubot vector env, its checks' success rates ``successes`` in turn."""
+    rates = iter(successes)
+    monkeypatch.setattr(callbacks, "evaluate", lambda *a, **k: {"success_rate": next(rates)})
+    config = RunConfig.tuned(PENDUBOT, "ar-eapo", n_envs=4, curriculum={"start": 4, "factor": 0.5, "every": every})
+    venv = training.make_vec_env(PENDUBOT, 4, seed=0)
+    cb = callbacks.curriculum_callback(config, tmp_path, TorqueCurriculum.from_dict(config.curriculum), scale)
+    model = _Model(venv)
+    cb.init_callback(model)
+    cb.on_training_start({}, {})
+    physics = live_physics(venv)
+    limits = [physics.tau_limits.copy()]
+    for steps in range(every, every * (len(successes) + 1), every):
+        model.num_timesteps = steps
+        cb.on_rollout_end()
+        limits.append(physics.tau_limits.copy())
+    return cb, np.array(limits)
+
+
+def test_the_callback_lowers_the_training_limits_only_after_a_passed_check(tmp_path, monkeypatch):
+    nominal = np.array(gym.spec(PENDUBOT).kwargs["robot_kwargs"]["tau_limits"])
+    _, limits = _run_callback(tmp_path, monkeypatch, [0.5, 0.9, 0.8, 1.0])
+    np.testing.assert_allclose(limits, nominal * np.array([[4], [4], [2], [1], [1]]))
+    points = json.loads((tmp_path / "curriculum.json").read_text())
+    assert [(p["scale"], p["next_scale"]) for p in points] == [(4, 4), (4, 2), (2, 1)]  # none at scale 1
+    assert json.loads((tmp_path / "state.json").read_text())["torque_scale"] == 1.0
+
+
+def test_a_resumed_run_goes_on_from_its_scale(tmp_path, monkeypatch):
+    nominal = np.array(gym.spec(PENDUBOT).kwargs["robot_kwargs"]["tau_limits"])
+    _run_callback(tmp_path, monkeypatch, [1.0])  # 4 -> 2
+    _, limits = _run_callback(tmp_path, monkeypatch, [0.0], scale=2.0)
+    np.testing.assert_allclose(limits, nominal * np.array([[2], [2]]))
+    assert len(json.loads((tmp_path / "curriculum.json").read_text())) == 2  # the earlier point kept
+
+
+def test_the_command_line_keeps_the_curriculum_in_the_run(tmp_path, capsys):
+    out = tmp_path / "run"
+    cli.main(["train", "--env", PENDUBOT, "--algo", "ar-eapo", "--timesteps", "1024", "--n-envs", "4",
+              "--hp", "n_steps=128", "--hp", "batch_size=256", "--hp", "net_arch={pi=[16], vf=[16]}",
+              "--curriculum", "start=2", "--curriculum", "every=512", "--curriculum", "episodes=2",
+              "--out", str(out), "--eval-episodes", "2", "--curve-points", "1", "--curve-episodes", "1",
+              "--no-progress"])  # fmt: skip
+    config = json.loads((out / "config.json").read_text())
+    assert config["curriculum"] == {"start": 2.0, "factor": 0.9, "threshold": 0.8, "every": 512, "episodes": 2}
+    points = json.loads((out / "curriculum.json").read_text())
+    assert points and all(p["scale"] == 2.0 for p in points)  # an untrained policy passes no check
+    again = training.train_command(config, out)
+    assert "--curriculum start=2.0 --curriculum every=512 --curriculum episodes=2" in again
+    assert "factor" not in again  # the default is left out
+    with pytest.raises(SystemExit):
+        cli.main(["train", "--resume", str(out), "--curriculum", "start=3"])
+    assert "drop --curriculum" in capsys.readouterr().err
+
+
+def test_a_run_written_before_the_curriculum_still_loads():
+    config = RunConfig.tuned("mr/Reach2R-v0", "ppo").to_dict()
+    del config["curriculum"]
+    assert RunConfig.from_dict(config).curriculum == {}
