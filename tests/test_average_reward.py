@@ -156,6 +156,7 @@ def test_a_state_dependent_spread_starts_as_the_constant_one_and_then_differs_ac
             return m.policy.get_distribution(obs).distribution.stddev.numpy()
 
     np.testing.assert_allclose(spread(model), math.exp(-1.0), rtol=1e-6)
+    assert not hasattr(model.policy, "log_std")  # SB3's constant spread is gone (PPO would log train/std from it)
     model.learn(512)
     after = spread(model)
     assert after.std() > 1e-4  # no longer one number for every state

@@ -12,7 +12,7 @@ import pytest
 from mr_gym.envs import cli, training
 from mr_gym.envs.baselines import evaluate
 from mr_gym.envs.training import RunConfig, RunError, callbacks
-from mr_gym.envs.training.curriculum import TorqueCurriculum, live_physics, scaled_policy
+from mr_gym.envs.training.curriculum import TorqueCurriculum, live_physics, resumed_checks, scaled_policy
 
 PENDUBOT = "mr/PendubotSwingUp-v0"
 
@@ -39,6 +39,8 @@ def test_the_schedule_lowers_by_its_factor_on_success_and_stops_at_the_env_limit
         ({"threshold": 0}, r"threshold must be a number in \(0, 1\]"),
         ({"threshold": "high"}, "threshold must be a number"),
         ({"every": 0}, "every must be a whole number"),
+        ({"every": 2.5e5 + 0.5}, "every must be a whole number"),
+        ({"start": 10**400}, "start must be a number"),
         ({"episodes": 2.5}, "episodes must be a whole number"),
         ({"start": True}, "start must be a number"),
         ({"speed": 2}, "unknown field.* speed; the fields are start, factor, threshold, every, episodes"),
@@ -48,6 +50,11 @@ def test_the_schedule_lowers_by_its_factor_on_success_and_stops_at_the_env_limit
 def test_bad_curricula_are_named(table, match):
     with pytest.raises(RunError, match=match):
         RunConfig.tuned(PENDUBOT, "ar-eapo", curriculum=table)
+
+
+def test_counts_may_be_written_as_floats_as_every_count_of_a_run():
+    c = TorqueCurriculum.from_dict({"start": 2, "every": 5e5, "episodes": 64.0})
+    assert (c.every, c.episodes) == (500_000, 64) and isinstance(c.every, int) and isinstance(c.start, float)
 
 
 def test_a_curriculum_needs_torque_control():
@@ -100,19 +107,21 @@ class _Model:
         return self.venv
 
 
-def _run_callback(tmp_path, monkeypatch, successes, scale=None, every=100):
-    """The curriculum callback on a Pendubot vector env, its checks' success rates ``successes`` in turn."""
+def _run_callback(tmp_path, monkeypatch, successes, points=None, every=100, first=100):
+    """The curriculum callback on a Pendubot vector env, its checks' success rates ``successes`` in turn (the
+    first check at ``first`` steps); the training env's limits before and after each check."""
     rates = iter(successes)
     monkeypatch.setattr(callbacks, "evaluate", lambda *a, **k: {"success_rate": next(rates)})
     config = RunConfig.tuned(PENDUBOT, "ar-eapo", n_envs=4, curriculum={"start": 4, "factor": 0.5, "every": every})
     venv = training.make_vec_env(PENDUBOT, 4, seed=0)
-    cb = callbacks.curriculum_callback(config, tmp_path, TorqueCurriculum.from_dict(config.curriculum), scale)
+    cb = callbacks.curriculum_callback(config, tmp_path, TorqueCurriculum.from_dict(config.curriculum), points)
     model = _Model(venv)
+    model.num_timesteps = first - every
     cb.init_callback(model)
     cb.on_training_start({}, {})
     physics = live_physics(venv)
     limits = [physics.tau_limits.copy()]
-    for steps in range(every, every * (len(successes) + 1), every):
+    for steps in range(first, first + every * len(successes), every):
         model.num_timesteps = steps
         cb.on_rollout_end()
         limits.append(physics.tau_limits.copy())
@@ -125,15 +134,23 @@ def test_the_callback_lowers_the_training_limits_only_after_a_passed_check(tmp_p
     np.testing.assert_allclose(limits, nominal * np.array([[4], [4], [2], [1], [1]]))
     points = json.loads((tmp_path / "curriculum.json").read_text())
     assert [(p["scale"], p["next_scale"]) for p in points] == [(4, 4), (4, 2), (2, 1)]  # none at scale 1
-    assert json.loads((tmp_path / "state.json").read_text())["torque_scale"] == 1.0
+    assert not (tmp_path / "curriculum.tmp.json").exists()  # written whole, then named
 
 
-def test_a_resumed_run_goes_on_from_its_scale(tmp_path, monkeypatch):
+def test_a_resumed_run_goes_on_from_the_scale_of_its_model(tmp_path, monkeypatch):
+    """A resume loads the last checkpoint, which may be older than the last check: the checks after it are
+    dropped and the scale is the one the model trained at."""
     nominal = np.array(gym.spec(PENDUBOT).kwargs["robot_kwargs"]["tau_limits"])
-    _run_callback(tmp_path, monkeypatch, [1.0])  # 4 -> 2
-    _, limits = _run_callback(tmp_path, monkeypatch, [0.0], scale=2.0)
-    np.testing.assert_allclose(limits, nominal * np.array([[2], [2]]))
-    assert len(json.loads((tmp_path / "curriculum.json").read_text())) == 2  # the earlier point kept
+    _run_callback(tmp_path, monkeypatch, [1.0, 1.0])  # at 100 steps 4 -> 2, at 200 steps 2 -> 1
+    checks = json.loads((tmp_path / "curriculum.json").read_text())
+    kept = resumed_checks(checks, 150)  # a checkpoint at 150 steps
+    assert [p["timesteps"] for p in kept] == [100]
+    _, limits = _run_callback(tmp_path, monkeypatch, [0.0], points=kept, first=250)
+    np.testing.assert_allclose(limits, nominal * np.array([[2], [2]]))  # 2, not the later 1
+    assert [p["timesteps"] for p in json.loads((tmp_path / "curriculum.json").read_text())] == [100, 250]
+    for bad in ([{"timesteps": 1}], [{"timesteps": 1, "next_scale": 0.5}], ["x"]):
+        with pytest.raises(RunError, match="not a curriculum's checks"):
+            resumed_checks(bad, 10)
 
 
 def test_the_command_line_keeps_the_curriculum_in_the_run(tmp_path, capsys):
@@ -155,7 +172,13 @@ def test_the_command_line_keeps_the_curriculum_in_the_run(tmp_path, capsys):
     assert "drop --curriculum" in capsys.readouterr().err
 
 
-def test_a_run_written_before_the_curriculum_still_loads():
+def test_a_run_written_before_the_curriculum_still_loads_and_its_command_rebuilds_it():
     config = RunConfig.tuned("mr/Reach2R-v0", "ppo").to_dict()
     del config["curriculum"]
     assert RunConfig.from_dict(config).curriculum == {}
+    # a Pendubot ar-eapo run of before: no curriculum, no state_dependent_std, which the table now sets
+    old = RunConfig.tuned(PENDUBOT, "ar-eapo", overrides={"state_dependent_std": False}, curriculum={"start": 1})
+    old = old.to_dict()
+    del old["curriculum"], old["hyperparams"]["state_dependent_std"]
+    again = training.train_command(old, "runs/old")
+    assert "--hp state_dependent_std=false" in again and "--curriculum start=1" in again

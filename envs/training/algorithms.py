@@ -73,7 +73,8 @@ class Algorithm:
         return getattr(importlib.import_module(self.module, __package__), self.class_name)
 
     def build(self, venv, hyperparams: dict, seed: int, tensorboard_log=None):
-        """The untrained model on ``venv``: ``net_arch`` and ``log_std_init`` (the policy's keywords), ``her`` (+
+        """The untrained model on ``venv``: :data:`~.limits.POLICY_KWARGS` (``net_arch``, ``log_std_init``,
+        ``state_dependent_std``: the policy's keywords), ``her`` (+
         ``n_sampled_goal``, ``goal_selection_strategy``) and ``action_noise_std`` are translated; every other hyperparameter is the SB3 constructor's keyword.
         The buffer's memory is checked first (:func:`~.limits.check_buffer_memory`)."""
         dict_obs = isinstance(venv.observation_space, gym.spaces.Dict)

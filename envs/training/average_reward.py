@@ -109,7 +109,7 @@ class SquashedGaussianPolicy(ActorCriticPolicy):
             self.log_std_net = nn.Linear(self.mlp_extractor.latent_dim_pi, get_action_dim(self.action_space))
             nn.init.zeros_(self.log_std_net.weight)
             nn.init.constant_(self.log_std_net.bias, self.log_std_init)
-            self.log_std.requires_grad_(False)  # SB3's parameter, unused
+            del self.log_std  # SB3's parameter, unused (and PPO logs train/std from it only if it is there)
             self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)
 
     def _get_action_dist_from_latent(self, latent_pi: th.Tensor):

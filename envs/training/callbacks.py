@@ -99,20 +99,20 @@ def checkpoint_callback(out: Path, every: int, off_policy: bool):
     return Checkpoints()
 
 
-def curriculum_callback(config: RunConfig, out: Path, curriculum: TorqueCurriculum, scale: float | None = None):
-    """The SB3 callback that carries out ``curriculum`` on a run (``scale``: where a resumed run stands; default
-    ``curriculum.start``). It sets the training env's limits when training starts and checks after each rollout
-    once ``every`` steps have passed."""
+def curriculum_callback(config: RunConfig, out: Path, curriculum: TorqueCurriculum, points: list | None = None):
+    """The SB3 callback that carries out ``curriculum`` on a run (``points``: a resumed run's checks so far,
+    :func:`~.curriculum.resumed_checks`; it goes on from the last one's scale, else from ``curriculum.start``).
+    It sets the training env's limits when training starts and checks after each rollout once ``every`` steps
+    have passed, each check a point of ``curriculum.json``."""
     from stable_baselines3.common.callbacks import BaseCallback
 
     class TorqueCurriculumCallback(BaseCallback):
         def __init__(self):
             super().__init__()
-            self.scale = max(1.0, float(curriculum.start if scale is None else scale))
+            self.points = list(points or [])
+            self.scale = float(self.points[-1]["next_scale"]) if self.points else curriculum.start
             self.nominal = self.physics = None
             self.next = 0
-            path = out / "curriculum.json"
-            self.points = json.loads(path.read_text()) if scale is not None and path.is_file() else []
 
         def _on_training_start(self):
             self.physics = live_physics(self.training_env)
@@ -139,10 +139,11 @@ def curriculum_callback(config: RunConfig, out: Path, curriculum: TorqueCurricul
             self.points.append({"timesteps": int(self.model.num_timesteps), "scale": before,
                                 "success_rate": r["success_rate"], "next_scale": self.scale,
                                 "check_seconds": round(time.perf_counter() - t, 2)})  # fmt: skip
-            (out / "curriculum.json").write_text(json.dumps(self.points, indent=1))
+            tmp = out / "curriculum.tmp.json"  # written whole, then named
+            tmp.write_text(json.dumps(self.points, indent=1))
+            os.replace(tmp, out / "curriculum.json")
             if self.scale != before:
                 self._apply()
-                write_state(out, torque_scale=self.scale)
                 limits = np.array2string(self.physics.tau_limits, precision=1, separator=", ")
                 print(f"curriculum: {r['success_rate']:.0%} succeed at {before:.2f} times the env's torque limits "
                       f"({self.model.num_timesteps:,} steps); now {self.scale:.2f} times: {limits} N m", flush=True)  # fmt: skip

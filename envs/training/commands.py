@@ -18,10 +18,11 @@ from ..baselines import table
 from .algorithms import ALGORITHMS
 from .callbacks import checkpoint_callback, curriculum_callback, curve_callback, time_to
 from .config import RunConfig, TrainOptions
-from .curriculum import TorqueCurriculum
+from .curriculum import TorqueCurriculum, resumed_checks
 from .errors import RunError, RunInterrupted
 from .evaluation import compare, policy_gif
 from .hyperparams import load_hyperparams, tuned_curriculum
+from .limits import UNSET
 from .plots import plot_curves
 from .rundir import (
     check_writable,
@@ -80,6 +81,9 @@ def train_command(config: RunConfig | dict, out) -> str:
             parts.append(_item("--env-kwarg", k, v))
     defaults = load_hyperparams(config["env"], config["algo"])
     parts += [_item("--hp", k, v) for k, v in config["hyperparams"].items() if defaults.get(k) != v]
+    # a table setting the run's config.json does not hold (written before it existed): what it was then
+    parts += [_item("--hp", k, UNSET[k]) for k in defaults if k not in config["hyperparams"] and k in UNSET
+              and defaults[k] != UNSET[k]]  # fmt: skip
     # the curriculum's fields that differ from the table's (filled in with the defaults; start always, if none)
     table = TorqueCurriculum.from_dict(tuned_curriculum(config["env"], config["algo"]))
     reference = table.to_dict() if table is not None else {**TorqueCurriculum().to_dict(), "start": None}
@@ -91,8 +95,8 @@ def train_command(config: RunConfig | dict, out) -> str:
 
 
 def _learn(model, config: RunConfig, out: Path, options: TrainOptions, curve, wall_before: float,
-           torque_scale: float | None = None) -> float:  # fmt: skip
-    """Learn up to ``config.timesteps`` in total (with the config's torque curriculum, from ``torque_scale`` if
+           checks: list | None = None) -> float:  # fmt: skip
+    """Learn up to ``config.timesteps`` in total (with the config's torque curriculum, on from its ``checks`` if
     resumed); on Ctrl-C save the model (and replay buffer) and raise :class:`RunInterrupted`. Returns the wall time
     of all the run's training so far."""
     from stable_baselines3.common.callbacks import CallbackList
@@ -102,7 +106,7 @@ def _learn(model, config: RunConfig, out: Path, options: TrainOptions, curve, wa
     callbacks = [curve, checkpoint_callback(out, max(every // config.n_envs, 1), algo.off_policy)]
     curriculum = TorqueCurriculum.from_dict(config.curriculum)
     if curriculum is not None:
-        callbacks.append(curriculum_callback(config, out, curriculum, torque_scale))
+        callbacks.append(curriculum_callback(config, out, curriculum, checks))
     remaining = config.timesteps - model.num_timesteps
     write_state(out, status="training")
     t0 = time.perf_counter()
@@ -235,6 +239,9 @@ def resume(run, options: TrainOptions | None = None, *, check: bool = False) -> 
             model.load_replay_buffer(buffer_path)
         every = max(config.timesteps // options.curve_points, 1)
         points = _curve_points(out / "curve.json", model.num_timesteps) if (out / "curve.json").exists() else []
+        checks = out / "curriculum.json"
+        checks = (resumed_checks(read_json(checks, "curriculum", shape=list), model.num_timesteps)
+                  if checks.exists() else [])  # fmt: skip
     if check:
         venv.close()
         return out
@@ -243,6 +250,5 @@ def resume(run, options: TrainOptions | None = None, *, check: bool = False) -> 
     curve.points = points
     curve.next = (points[-1]["timesteps"] + every) if points else 0
     curve.seconds_before = float(state.get("train_seconds", points[-1]["seconds"] if points else 0.0))
-    wall = _learn(model, config, out, options, curve, float(state.get("wall_seconds", 0.0)),
-                  state.get("torque_scale", config.curriculum.get("start")))  # fmt: skip
+    wall = _learn(model, config, out, options, curve, float(state.get("wall_seconds", 0.0)), checks)
     return _finish(model, config, out, options, curve, wall)

@@ -11,9 +11,11 @@ step by step, and the swing grows as it must.
 The schedule is driven by the deterministic policy's success, not by the step count: every ``every`` steps it
 runs ``episodes`` seeded episodes (seeds ``seed + 20000`` on) at the limits it trains with, and if at least
 ``threshold`` of them succeed the limits are multiplied by ``factor``, never below the env's own (scale 1).
-Each check is counted as training time (it decides what is trained next). The scale is kept in the run's
-``state.json`` (``torque_scale``) so that ``mr-gym train --resume`` goes on from it, and each check is a point
-of ``curriculum.json``. The learning curve and every evaluation of the run are at the env's own limits.
+Each check is counted as training time (it decides what is trained next) and is a point of the run's
+``curriculum.json``, which ``mr-gym train --resume`` reads back: it goes on from the scale of the last check up
+to the model it resumes. The learning curve and every evaluation of the run are at the env's own limits.
+Whatever the env derives from its limits follows them while they are scaled: a randomized friction (a fraction
+of the limits) and, on the reaching tasks, the targets the motors can hold still.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from mr_gym.symbolic.checks import check_fields
 
 from .errors import RunError
 
-__all__ = ["CHECK_SEEDS", "TorqueCurriculum", "live_physics", "scaled_policy"]
+__all__ = ["CHECK_SEEDS", "TorqueCurriculum", "live_physics", "resumed_checks", "scaled_policy"]
 
 #: the evaluation seeds of the curriculum's checks start here (past the run's seed; the curve's are at 10000)
 CHECK_SEEDS = 20_000
@@ -50,8 +52,8 @@ class TorqueCurriculum:
         _number("start", self.start, 1.0, 100.0, "from 1 (the env's own limits) to 100")
         _number("factor", self.factor, 0.0, 1.0, "between 0 and 1, both excluded", open_low=True, open_high=True)
         _number("threshold", self.threshold, 0.0, 1.0, "in (0, 1]", open_low=True)
-        _count("every", self.every, 1, 10**10)
-        _count("episodes", self.episodes, 1, 10_000)
+        object.__setattr__(self, "every", _count("every", self.every, 1, 10**10))
+        object.__setattr__(self, "episodes", _count("episodes", self.episodes, 1, 10_000))
         for name in ("start", "factor", "threshold"):
             object.__setattr__(self, name, float(getattr(self, name)))
 
@@ -78,15 +80,21 @@ class TorqueCurriculum:
 
 
 def _number(name, value, low, high, what, open_low=False, open_high=False):
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and abs(value) < 1e308
+    ok = ok and math.isfinite(value)
     ok = ok and (value > low if open_low else value >= low) and (value < high if open_high else value <= high)
     if not ok:
         raise RunError(f"curriculum {name} must be a number {what}; got {value!r}")
 
 
-def _count(name, value, low, high):
-    if not (isinstance(value, int) and not isinstance(value, bool) and low <= value <= high):
+def _count(name, value, low, high) -> int:
+    """A whole number (``5e5`` too, as every count of a run) from ``low`` to ``high``, as an int."""
+    n = value if isinstance(value, int) and not isinstance(value, bool) else None
+    if isinstance(value, float) and math.isfinite(value) and value.is_integer():
+        n = int(value)
+    if n is None or not low <= n <= high:
         raise RunError(f"curriculum {name} must be a whole number from {low:,} to {high:,}; got {value!r}")
+    return n
 
 
 def live_physics(venv):
@@ -111,3 +119,18 @@ def scaled_policy(policy_factory, scale: float):
         return policy_factory(env)
 
     return make
+
+
+def resumed_checks(points: list, timesteps: int) -> list:
+    """The checks of a run's ``curriculum.json`` up to ``timesteps`` (the model a resume loads: its last checkpoint
+    may be older than the last check), each a dict with ``timesteps`` and ``next_scale``; else a
+    :class:`RunError`. The last one's ``next_scale`` is where the resumed run stands."""
+    for p in points:
+        ok = isinstance(p, dict) and all(_plain_number(p.get(k)) for k in ("timesteps", "next_scale"))
+        if not ok or p["next_scale"] < 1.0:
+            raise RunError(f"curriculum.json is not a curriculum's checks: a point {p!r} lacks steps and a scale >= 1")
+    return [p for p in points if p["timesteps"] <= timesteps]
+
+
+def _plain_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)

@@ -25,6 +25,7 @@ __all__ = [
     "MEMORY_LIMIT",
     "POLICY_KWARGS",
     "RUN_LIMITS",
+    "UNSET",
     "Param",
     "buffer_bytes",
     "check_buffer_memory",
@@ -219,6 +220,10 @@ HYPERPARAMETERS = {
     "rho_step": Param("rate", 0.0, 1.0, open_low=True, algos=frozenset({"ar-eapo"})),
     "state_dependent_std": Param("flag", algos=frozenset({"ar-eapo"})),
 }
+
+#: what a hyperparameter is in a run whose config.json lacks it (written before it existed), where the table
+#: now sets it otherwise: the command that rebuilds such a run names it
+UNSET = {"state_dependent_std": False}
 
 #: hyperparameters that mean something only with another one set
 _REQUIRES = {"n_sampled_goal": "her", "goal_selection_strategy": "her", "sde_sample_freq": "use_sde",

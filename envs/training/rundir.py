@@ -123,7 +123,7 @@ def prepare_folder(out: Path, config: dict, force: bool):
 
 #: what ``state.json`` may hold: each field's type
 _STATE_FIELDS = {"status": str, "timesteps": int, "checkpoint": int, "replay_buffer_steps": int,
-                 "wall_seconds": float, "train_seconds": float, "torque_scale": float}  # fmt: skip
+                 "wall_seconds": float, "train_seconds": float}  # fmt: skip
 
 
 def read_state(out: Path) -> dict:
