@@ -14,7 +14,7 @@ from ..baselines import evaluate
 from .config import RunConfig
 from .curriculum import CHECK_SEEDS, TorqueCurriculum, live_physics, scaled_policy
 from .evaluation import deterministic_policy
-from .rundir import checkpoint_path, write_state
+from .rundir import checkpoint_path, write_json, write_state
 from .vecenv import training_env_kwargs
 
 __all__ = ["checkpoint_callback", "curriculum_callback", "curve_callback", "time_to"]
@@ -139,9 +139,7 @@ def curriculum_callback(config: RunConfig, out: Path, curriculum: TorqueCurricul
             self.points.append({"timesteps": int(self.model.num_timesteps), "scale": before,
                                 "success_rate": r["success_rate"], "next_scale": self.scale,
                                 "check_seconds": round(time.perf_counter() - t, 2)})  # fmt: skip
-            tmp = out / "curriculum.tmp.json"  # written whole, then named
-            tmp.write_text(json.dumps(self.points, indent=1))
-            os.replace(tmp, out / "curriculum.json")
+            write_json(out / "curriculum.json", self.points)
             if self.scale != before:
                 self._apply()
                 limits = np.array2string(self.physics.tau_limits, precision=1, separator=", ")

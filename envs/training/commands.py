@@ -4,7 +4,6 @@ that reproduces a run (:func:`train_command`)."""
 from __future__ import annotations
 
 import json
-import math
 import re
 import shlex
 import time
@@ -22,7 +21,7 @@ from .curriculum import TorqueCurriculum, resumed_checks
 from .errors import RunError, RunInterrupted
 from .evaluation import compare, policy_gif
 from .hyperparams import load_hyperparams, tuned_curriculum
-from .limits import UNSET
+from .limits import UNSET, real_number
 from .plots import plot_curves
 from .rundir import (
     check_writable,
@@ -195,13 +194,9 @@ def _curve_points(path: Path, upto: int) -> list[dict]:
     """A run's ``curve.json`` points up to ``upto`` steps; each must hold its steps and seconds."""
     points = read_json(path, "learning curve", shape=list)
     for p in points:
-        if not (isinstance(p, dict) and all(_real(p.get(k)) for k in ("timesteps", "seconds"))):
+        if not (isinstance(p, dict) and all(real_number(p.get(k)) for k in ("timesteps", "seconds"))):
             raise RunError(f"{path} is not a learning curve: a point {p!r} lacks numeric timesteps and seconds")
     return [p for p in points if p["timesteps"] <= upto]
-
-
-def _real(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def resume(run, options: TrainOptions | None = None, *, check: bool = False) -> Path:

@@ -182,14 +182,21 @@ class RunConfig:
             if fields.get(key) is None:
                 fields[key] = value
         fields["env_kwargs"] = {**tuned_env_kwargs(env, algo), **(fields.get("env_kwargs") or {})}
-        own = fields.get("curriculum") or {}
-        if not isinstance(own, dict):
-            raise RunError(f"curriculum must be a table of start, factor, threshold, every, episodes; got {own!r}")
-        fields["curriculum"] = {**tuned_curriculum(env, algo), **own}
+        own = fields.get("curriculum") or {}  # a value that is not a table is TorqueCurriculum.from_dict's to name
+        fields["curriculum"] = {**tuned_curriculum(env, algo), **own} if isinstance(own, dict) else own
         return cls(env=env, algo=algo, hyperparams=load_hyperparams(env, algo, overrides), **fields)
 
     def to_dict(self) -> dict:
         return json.loads(json.dumps(asdict(self)))  # tuples as lists, as config.json holds them
+
+    #: the fields added since the first config.json, and what a config.json without them meant
+    LATER_FIELDS = {"curriculum": {}}
+
+    @classmethod
+    def with_later_fields(cls, d):
+        """A ``config.json``'s object with the fields it may lack (:attr:`LATER_FIELDS`) filled in; anything
+        else as it is."""
+        return {**cls.LATER_FIELDS, **d} if isinstance(d, dict) else d
 
     @classmethod
     def from_dict(cls, d: dict) -> RunConfig:
@@ -197,8 +204,7 @@ class RunConfig:
         command line's values are (a run written before ``curriculum`` existed may lack it: none); anything else is
         a :class:`RunError` naming what is wrong."""
         names = [f.name for f in dataclass_fields(cls)]
-        if isinstance(d, dict) and "curriculum" not in d:
-            d = {**d, "curriculum": {}}
+        d = cls.with_later_fields(d)
         if not isinstance(d, dict):
             raise RunError(f"a run config is a JSON object of {', '.join(names)}; got a {type(d).__name__}")
         missing = [k for k in names if k not in d]

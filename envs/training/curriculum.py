@@ -20,12 +20,12 @@ of the limits) and, on the reaching tasks, the targets the motors can hold still
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 
 from mr_gym.symbolic.checks import check_fields
 
 from .errors import RunError
+from .limits import real_number, whole_number
 
 __all__ = ["CHECK_SEEDS", "TorqueCurriculum", "live_physics", "resumed_checks", "scaled_policy"]
 
@@ -80,18 +80,18 @@ class TorqueCurriculum:
 
 
 def _number(name, value, low, high, what, open_low=False, open_high=False):
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and abs(value) < 1e308
-    ok = ok and math.isfinite(value)
-    ok = ok and (value > low if open_low else value >= low) and (value < high if open_high else value <= high)
+    ok = (
+        real_number(value)
+        and (value > low if open_low else value >= low)
+        and (value < high if open_high else value <= high)
+    )
     if not ok:
         raise RunError(f"curriculum {name} must be a number {what}; got {value!r}")
 
 
 def _count(name, value, low, high) -> int:
     """A whole number (``5e5`` too, as every count of a run) from ``low`` to ``high``, as an int."""
-    n = value if isinstance(value, int) and not isinstance(value, bool) else None
-    if isinstance(value, float) and math.isfinite(value) and value.is_integer():
-        n = int(value)
+    n = whole_number(value)
     if n is None or not low <= n <= high:
         raise RunError(f"curriculum {name} must be a whole number from {low:,} to {high:,}; got {value!r}")
     return n
@@ -126,11 +126,7 @@ def resumed_checks(points: list, timesteps: int) -> list:
     may be older than the last check), each a dict with ``timesteps`` and ``next_scale``; else a
     :class:`RunError`. The last one's ``next_scale`` is where the resumed run stands."""
     for p in points:
-        ok = isinstance(p, dict) and all(_plain_number(p.get(k)) for k in ("timesteps", "next_scale"))
+        ok = isinstance(p, dict) and all(real_number(p.get(k)) for k in ("timesteps", "next_scale"))
         if not ok or p["next_scale"] < 1.0:
             raise RunError(f"curriculum.json is not a curriculum's checks: a point {p!r} lacks steps and a scale >= 1")
     return [p for p in points if p["timesteps"] <= timesteps]
-
-
-def _plain_number(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)

@@ -33,6 +33,8 @@ __all__ = [
     "check_run_count",
     "check_together",
     "pop_policy_kwargs",
+    "real_number",
+    "whole_number",
 ]
 
 OFF_POLICY = frozenset({"sac", "td3"})
@@ -61,7 +63,7 @@ RUN_LIMITS = {
 MEMORY_LIMIT = min(16 * 2**30, os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2)
 
 
-def _whole(value):
+def whole_number(value):
     """``value`` as an int if it is a whole number (an integral finite float included), else ``None``."""
     if isinstance(value, bool):
         return None
@@ -70,6 +72,12 @@ def _whole(value):
     if isinstance(value, float) and math.isfinite(value) and value.is_integer():
         return int(value)
     return None
+
+
+def real_number(x) -> bool:
+    """Whether ``x`` is a finite real number (an int or a float, not a bool); an int too large for a float is
+    one (it compares, it does not overflow)."""
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and -math.inf < x < math.inf
 
 
 def check_run_count(flag: str, value) -> int:
@@ -140,7 +148,7 @@ class Param:
         if self.kind == "net_arch":
             return _net_arch(value, self.networks)
         if self.kind == "count":
-            n = _whole(value)
+            n = whole_number(value)
             return n if n is not None and (n in self.also or self._in_range(n)) else None
         if self.kind != "rate" or isinstance(value, bool) or not isinstance(value, (int, float)):
             return None
@@ -157,7 +165,7 @@ def _number(text: str):
 
 
 def _layers(value):
-    ok = isinstance(value, list) and 1 <= len(value) <= 8 and all(_whole(w) is not None for w in value)
+    ok = isinstance(value, list) and 1 <= len(value) <= 8 and all(whole_number(w) is not None for w in value)
     return [int(w) for w in value] if ok and all(1 <= w <= 4096 for w in value) else None
 
 

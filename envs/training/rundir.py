@@ -104,9 +104,7 @@ def prepare_folder(out: Path, config: dict, force: bool):
     old = out / "config.json"
     if not old.exists():
         raise RunError(f"{out} is not empty and holds no mr-gym run; choose another --out")
-    prev = read_json(old, "run config")
-    if isinstance(prev, dict) and "curriculum" not in prev:  # a run written before curriculum existed: none
-        prev = {**prev, "curriculum": {}}
+    prev = RunConfig.with_later_fields(read_json(old, "run config"))
     if prev != config:
         diff = sorted(str(k) for k in set(prev) | set(config) if prev.get(k) != config.get(k))
         raise RunError(
@@ -140,11 +138,16 @@ def read_state(out: Path) -> dict:
     return state
 
 
+def write_json(path: Path, data):
+    """``data`` as JSON at ``path``, written whole (beside it) before it replaces the old file."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=1))
+    os.replace(tmp, path)
+
+
 def write_state(out: Path, **state):
     """``state.json`` updated with ``state``, written whole before it replaces the old one."""
-    tmp = out / (STATE + ".tmp")
-    tmp.write_text(json.dumps({**read_state(out), **state}, indent=1))
-    os.replace(tmp, out / STATE)
+    write_json(out / STATE, {**read_state(out), **state})
 
 
 def checkpoint_path(run: Path, steps: int) -> Path:
