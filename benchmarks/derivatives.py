@@ -90,10 +90,12 @@ def solve_crocoddyl(problem, us0, iterations: int = 200):
     return seconds, solver.cost, np.array(solver.xs), np.array(solver.us), solver.iter
 
 
-def trained_ppo(env_id: str, episodes: int) -> list[dict]:
-    """The PPO runs of the training table (``runs/<env>-ppo-s<S>``, :mod:`benchmarks.training_results`' names; any
-    that exist), each evaluated deterministically on the same ``episodes`` seeded targets, on the env as it was
-    trained (its ``env_kwargs``: ``gravity_compensation`` for the Panda's pose); ``[]`` without them."""
+def trained_ppo(env_id: str, episodes: int, algo: str = "ppo", best: bool = False) -> list[dict]:
+    """The PPO runs (or another ``algo``'s) of the training table (``runs/<env>-<algo>-s<S>``,
+    :mod:`benchmarks.training_results`' names; any that exist), each evaluated deterministically on the same
+    ``episodes`` seeded targets, on the env as it was trained (its ``env_kwargs``: ``gravity_compensation`` for
+    the Panda's pose); ``[]`` without them. ``best``: each run's learning-curve best model instead of its last
+    (runs that kept one)."""
     from mr_gym.envs.training.evaluation import deterministic_policy
     from mr_gym.envs.training.rundir import load_run
 
@@ -101,9 +103,9 @@ def trained_ppo(env_id: str, episodes: int) -> list[dict]:
 
     stem = env_id.removeprefix("mr/").removesuffix("-v0").lower()
     out = []
-    for run in sorted((ROOT / "runs").glob(f"{stem}-ppo-s*")):
-        if (run / "results.json").exists():
-            config, model = load_run(run)
+    for run in sorted((ROOT / "runs").glob(f"{stem}-{algo}-s*")):
+        if (run / "results.json").exists() and (not best or (run / "best_model.zip").exists()):
+            config, model = load_run(run, best=best)
             out.append(baselines.evaluate(env_id, deterministic_policy(model), episodes=episodes, batched=True,
                                           **config.env_kwargs))  # fmt: skip
     return out

@@ -198,7 +198,8 @@ def derivative_targets(deriv: dict) -> list:
 
 
 def task_targets(tasks: dict) -> list:
-    """The rows of issue 23's numbers: each new env's throughput beside Reacher-v5, PPO's success and the baseline's."""
+    """The rows of issue 23's numbers: each new env's throughput beside Reacher-v5, the learners' success (PPO's,
+    the swing-ups' AR-EAPO's; the last models and the learning-curve best ones) and the baseline's."""
     rows = []
     for env_id, t in tasks.items():
         if not isinstance(t, dict) or "ratio" not in t:
@@ -209,10 +210,13 @@ def task_targets(tasks: dict) -> list:
         if "ReachAround" not in name:  # the obstacle avoider's rate is reported in the tasks block, with no target
             rows.append((f"{name} model-based baseline success", ">= 95 %" if swing else ">= 100 %",
                          100 * t["baseline"]["success_rate"], "{:.0f} %"))  # fmt: skip
-        if t["ppo"]:
-            want = ">= 80 %" if swing else {"PoseReachUR5": ">= 90 %"}.get(name, ">= 85 %")
-            rows.append((f"{name} PPO success (256 arms)", want,
-                         100 * float(np.mean([p["success_rate"] for p in t["ppo"]])), "{:.0f} %"))  # fmt: skip
+        want = ">= 80 %" if swing else {"PoseReachUR5": ">= 90 %"}.get(name, ">= 85 %")
+        for algo in ("ppo", "ar-eapo"):  # the learners benchmarks.tasks found runs of
+            runs = t.get(algo) or {}
+            for key, which in (("trained", "last models"), ("best", "learning-curve best models")):
+                if runs.get(key):
+                    rows.append((f"{name} {algo.upper()} success (256 arms, {which})", want,
+                                 100 * float(np.mean([p["success_rate"] for p in runs[key]])), "{:.0f} %"))  # fmt: skip
     return rows
 
 

@@ -7,7 +7,8 @@ Runs whose ``config.json`` differ only in the seed are one row: the trained poli
 100 seeded evaluation episodes (mean, and the range over the seeds), the time to 90 % success on the learning
 curve (training seconds, evaluations not counted; and environment steps), the wall time of the whole run, the
 model-based baseline and a random policy on the same episodes (all from the runs' ``results.json`` and
-``curve.json``), and the command that trained them (rebuilt from ``config.json``; ``--seed S`` for each
+``curve.json``; where the learning curve's best model is not the last, its success on the same episodes
+beside), and the command that trained them (rebuilt from ``config.json``; ``--seed S`` for each
 seed). ``--docs`` copies each row's first learning curve and policy GIF there; ``--compare`` draws the given
 runs' curves on one plot, against steps and against seconds.
 """
@@ -76,6 +77,10 @@ def row(results: list[dict]) -> str:
     seeds = r90["seeds"]
     cell = f"`{r90['command']}`" + (f" (S = {', '.join(map(str, seeds))})" if len(results) > 1 else "")
     success = spread([100 * b["trained"]["success_rate"] for b in by], "{:.0f}", " %")
+    bests = [res.get("best") for res in results]
+    if all(bests) and any(b["timesteps"] != res["curve"][-1]["timesteps"] for b, res in zip(bests, results)):
+        best = spread([100 * b["evaluation"]["success_rate"] for b in bests], "{:.0f}", " %")
+        success += f"**; the curve's best model: **{best}"
     b, r = by[0]["model-based"], by[0]["random"]
     algo = config["algo"].upper() + (" + HER" if config["hyperparams"].get("her") else "")
     return (

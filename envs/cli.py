@@ -5,8 +5,8 @@
     mr-gym train --env mr/ReachUR5-v0 --algo ppo --out runs/r --randomize payload_mass=[0,3]   # domain randomization
     mr-gym train --env mr/PendubotSwingUp-v0 --algo ar-eapo --out runs/p --curriculum start=4   # stronger motors first
     mr-gym train --check --env mr/Reach2R-v0 --algo ppo --out runs/x   # check and build everything, write nothing
-    mr-gym eval --run runs/reach2r-sac [--episodes 100] [--checkpoint STEPS]
-    mr-gym render --run runs/reach2r-sac [--gif runs/reach2r-sac/policy.gif]
+    mr-gym eval --run runs/reach2r-sac [--episodes 100] [--checkpoint STEPS | --best]
+    mr-gym render --run runs/reach2r-sac [--gif runs/reach2r-sac/policy.gif] [--best]
     mr-gym zoo-config --algo ppo --out ppo.yml   # rl-zoo3 hyperparameters from the tuned ones
     mr-gym demo
 
@@ -68,7 +68,7 @@ def parser() -> argparse.ArgumentParser:
                    help="randomize the arm each episode, e.g. payload_mass=[0,3] (docs/environments.md)")  # fmt: skip
     t.add_argument("--curriculum", action="append", default=[], metavar="FIELD=VALUE",
                    help="a torque curriculum: start=4 trains with 4 times the torque limits first, weakened to "
-                        "the env's as the policy succeeds (fields start, factor, threshold, every, episodes; "
+                        "the env's as the policy succeeds (fields start, factor, threshold, every, episodes, back_off; "
                         "start=1: none; docs/training.md)")  # fmt: skip
     t.add_argument("--eval-episodes", type=int, default=100)
     t.add_argument("--curve-points", type=int, default=20, help="learning-curve evaluations during training")
@@ -84,9 +84,11 @@ def parser() -> argparse.ArgumentParser:
     e.add_argument("--episodes", type=int, default=100)
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--checkpoint", type=int, metavar="STEPS", help="evaluate checkpoints/model_STEPS_steps.zip")
+    e.add_argument("--best", action="store_true", help="evaluate best_model.zip (the learning curve's best point)")
     r = sub.add_parser("render", help="write a GIF of a trained policy")
     r.add_argument("--run", required=True)
     r.add_argument("--gif")
+    r.add_argument("--best", action="store_true", help="the learning curve's best model (RUN/best_policy.gif)")
     z = sub.add_parser("zoo-config", help="write rl-zoo3 hyperparameters (YAML) from the tuned ones")
     z.add_argument("--algo", required=True, help=f"one of {', '.join(ALGORITHMS)}")
     z.add_argument("--out", required=True, help="the YAML file, e.g. ppo.yml")
@@ -141,9 +143,9 @@ def _run(args) -> None:
     elif args.cmd == "eval":
         from .baselines import table
 
-        print(table(training.evaluate_run(args.run, args.episodes, args.seed, args.checkpoint)))
+        print(table(training.evaluate_run(args.run, args.episodes, args.seed, args.checkpoint, args.best)))
     elif args.cmd == "render":
-        print(f"wrote {training.render_run(args.run, args.gif)}")
+        print(f"wrote {training.render_run(args.run, args.gif, args.best)}")
     elif args.cmd == "zoo-config":
         from .training.zoo import write_zoo_config
 

@@ -12,7 +12,14 @@ import pytest
 from mr_gym.envs import cli, training
 from mr_gym.envs.baselines import evaluate
 from mr_gym.envs.training import RunConfig, RunError, callbacks
-from mr_gym.envs.training.curriculum import TorqueCurriculum, live_physics, resumed_checks, scaled_policy
+from mr_gym.envs.training.curriculum import (
+    TorqueCurriculum,
+    failed_in_a_row,
+    live_physics,
+    resumed_checks,
+    scaled_policy,
+)
+from mr_gym.envs.training.rundir import prepare_folder
 
 PENDUBOT = "mr/PendubotSwingUp-v0"
 
@@ -29,6 +36,19 @@ def test_the_schedule_lowers_by_its_factor_on_success_and_stops_at_the_env_limit
     assert TorqueCurriculum.from_dict({}) is None and TorqueCurriculum.from_dict({"start": 1}) is None
 
 
+def test_back_off_raises_the_scale_one_step_after_failed_checks_in_a_row():
+    c = TorqueCurriculum(start=4.0, factor=0.5, back_off=2)
+    assert c.after_check(2.0, 0.0, 0) == (2.0, 1)
+    assert c.after_check(2.0, 0.0, 1) == (4.0, 0)  # the second failure in a row: one step up, counted afresh
+    assert c.after_check(4.0, 0.0, 1) == (4.0, 0)  # never above the start
+    assert c.after_check(2.0, 0.9, 1) == (1.0, 0)  # a pass lowers it and ends the run of failures
+    never = TorqueCurriculum(start=4.0, factor=0.5)
+    assert never.after_check(2.0, 0.0, 99) == (2.0, 100)  # back_off 0: the scale only ever falls
+    points = [{"scale": 4, "next_scale": 2}, {"scale": 2, "next_scale": 2}, {"scale": 2, "next_scale": 2}]
+    assert failed_in_a_row(points) == 2 and failed_in_a_row(points[:1]) == 0 and failed_in_a_row([]) == 0
+    assert failed_in_a_row([*points, {"scale": 2, "next_scale": 4}]) == 0  # a back-off ends it too
+
+
 @pytest.mark.parametrize(
     ("table", "match"),
     [
@@ -43,7 +63,8 @@ def test_the_schedule_lowers_by_its_factor_on_success_and_stops_at_the_env_limit
         ({"start": 10**400}, "start must be a number"),
         ({"episodes": 2.5}, "episodes must be a whole number"),
         ({"start": True}, "start must be a number"),
-        ({"speed": 2}, "unknown field.* speed; the fields are start, factor, threshold, every, episodes"),
+        ({"speed": 2}, "unknown field.* speed; the fields are start, factor, threshold, every, episodes, back_off"),
+        ({"back_off": -1}, "back_off must be a whole number from 0"),
         ([2], "curriculum must be a table"),
     ],
 )
@@ -107,12 +128,13 @@ class _Model:
         return self.venv
 
 
-def _run_callback(tmp_path, monkeypatch, successes, points=None, every=100, first=100):
+def _run_callback(tmp_path, monkeypatch, successes, points=None, every=100, first=100, back_off=0):
     """The curriculum callback on a Pendubot vector env, its checks' success rates ``successes`` in turn (the
     first check at ``first`` steps); the training env's limits before and after each check."""
     rates = iter(successes)
     monkeypatch.setattr(callbacks, "evaluate", lambda *a, **k: {"success_rate": next(rates)})
-    config = RunConfig.tuned(PENDUBOT, "ar-eapo", n_envs=4, curriculum={"start": 4, "factor": 0.5, "every": every})
+    table = {"start": 4, "factor": 0.5, "every": every, "back_off": back_off}
+    config = RunConfig.tuned(PENDUBOT, "ar-eapo", n_envs=4, curriculum=table)
     venv = training.make_vec_env(PENDUBOT, 4, seed=0)
     cb = callbacks.curriculum_callback(config, tmp_path, TorqueCurriculum.from_dict(config.curriculum), points)
     model = _Model(venv)
@@ -135,6 +157,17 @@ def test_the_callback_lowers_the_training_limits_only_after_a_passed_check(tmp_p
     points = json.loads((tmp_path / "curriculum.json").read_text())
     assert [(p["scale"], p["next_scale"]) for p in points] == [(4, 4), (4, 2), (2, 1)]  # none at scale 1
     assert not (tmp_path / "curriculum.json.tmp").exists()  # written whole, then named
+
+
+def test_the_callback_backs_off_after_failed_checks_in_a_row_and_a_resume_counts_them(tmp_path, monkeypatch):
+    nominal = np.array(gym.spec(PENDUBOT).kwargs["robot_kwargs"]["tau_limits"])
+    _, limits = _run_callback(tmp_path, monkeypatch, [1.0, 0.0, 0.0, 1.0, 0.0], back_off=2)
+    np.testing.assert_allclose(limits, nominal * np.array([[4], [2], [2], [4], [2], [2]]))
+    points = json.loads((tmp_path / "curriculum.json").read_text())
+    assert [(p["scale"], p["next_scale"]) for p in points] == [(4, 2), (2, 2), (2, 4), (4, 2), (2, 2)]
+    # resumed after the last check: one failure at 2 already counted, so the next failure backs off
+    _, limits = _run_callback(tmp_path, monkeypatch, [0.0], points=points, first=600, back_off=2)
+    np.testing.assert_allclose(limits, nominal * np.array([[2], [4]]))
 
 
 def test_a_resumed_run_goes_on_from_the_scale_of_its_model(tmp_path, monkeypatch):
@@ -161,7 +194,9 @@ def test_the_command_line_keeps_the_curriculum_in_the_run(tmp_path, capsys):
               "--out", str(out), "--eval-episodes", "2", "--curve-points", "1", "--curve-episodes", "1",
               "--no-progress"])  # fmt: skip
     config = json.loads((out / "config.json").read_text())
-    assert config["curriculum"] == {"start": 2.0, "factor": 0.9, "threshold": 0.8, "every": 512, "episodes": 2}
+    # back_off is the table's; the others are given or the defaults
+    assert config["curriculum"] == {"start": 2.0, "factor": 0.9, "threshold": 0.8, "every": 512, "episodes": 2,
+                                    "back_off": 4}  # fmt: skip
     points = json.loads((out / "curriculum.json").read_text())
     assert points and all(p["scale"] == 2.0 for p in points)  # an untrained policy passes no check
     again = training.train_command(config, out)
@@ -170,6 +205,23 @@ def test_the_command_line_keeps_the_curriculum_in_the_run(tmp_path, capsys):
     with pytest.raises(SystemExit):
         cli.main(["train", "--resume", str(out), "--curriculum", "start=3"])
     assert "drop --curriculum" in capsys.readouterr().err
+
+
+def test_a_run_written_before_back_off_is_the_same_run(tmp_path, capsys):
+    """A config.json whose curriculum lacks ``back_off`` (written before it existed) ran without it: it loads as
+    back_off 0, and ``--force`` retrains it as the same run."""
+    config = RunConfig.tuned(PENDUBOT, "ar-eapo", n_envs=4, curriculum={"start": 2, "back_off": 0})
+    old = config.to_dict()
+    del old["curriculum"]["back_off"]
+    assert RunConfig.from_dict(old) == config
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "config.json").write_text(json.dumps(old))
+    prepare_folder(out, config.to_dict(), force=True)  # the same run: cleared, not refused
+    assert not (out / "config.json").exists()
+    # the Pendubot's table backs off now; the old run did not, and its rebuilt command says so
+    assert TorqueCurriculum.from_dict(training.RunConfig.tuned(PENDUBOT, "ar-eapo").curriculum).back_off > 0
+    assert "--curriculum back_off=0" in training.train_command(old, "runs/old")
 
 
 def test_a_run_written_before_the_curriculum_still_loads_and_its_command_rebuilds_it():

@@ -1,5 +1,5 @@
-"""The callbacks a run learns with: the learning curve (``curve.json``), checkpoints (``checkpoints/``) and a torque
-curriculum (``curriculum.json``)."""
+"""The callbacks a run learns with: the learning curve (``curve.json``, and the best model on it:
+``best_model.zip``), checkpoints (``checkpoints/``) and a torque curriculum (``curriculum.json``)."""
 
 from __future__ import annotations
 
@@ -12,12 +12,12 @@ import numpy as np
 
 from ..baselines import evaluate
 from .config import RunConfig
-from .curriculum import CHECK_SEEDS, TorqueCurriculum, live_physics, scaled_policy
+from .curriculum import CHECK_SEEDS, TorqueCurriculum, failed_in_a_row, live_physics, scaled_policy
 from .evaluation import deterministic_policy
-from .rundir import checkpoint_path, write_json, write_state
+from .rundir import BEST, checkpoint_path, write_json, write_state
 from .vecenv import training_env_kwargs
 
-__all__ = ["checkpoint_callback", "curriculum_callback", "curve_callback", "time_to"]
+__all__ = ["better", "checkpoint_callback", "curriculum_callback", "curve_callback", "time_to"]
 
 
 def time_to(points, success: float = 0.9) -> dict | None:
@@ -28,6 +28,14 @@ def time_to(points, success: float = 0.9) -> dict | None:
     return None
 
 
+def better(point: dict, best: dict | None) -> bool:
+    """Whether a curve point beats the best so far: a higher success rate, or the same and a higher mean return
+    (``best`` ``None``: any point does)."""
+    if best is None:
+        return True
+    return (point["success_rate"], point["mean_return"]) > (best["success_rate"], best["mean_return"])
+
+
 def curve_callback(config: RunConfig, out: Path, every: int, episodes: int):
     """The learning-curve callback of a run (an SB3 ``BaseCallback``; stable-baselines3 imported here)."""
     from stable_baselines3.common.callbacks import BaseCallback
@@ -35,11 +43,15 @@ def curve_callback(config: RunConfig, out: Path, every: int, episodes: int):
     class LearningCurve(BaseCallback):
         """Every ``every`` steps: ``episodes`` seeded evaluation episodes at once (a native vector env) ->
         ``curve.json``: success rate and return against steps and against ``seconds``, the wall-clock time of
-        training so far (the evaluations themselves not counted)."""
+        training so far (the evaluations themselves not counted). The model of the best point so far
+        (:func:`better`) is ``best_model.zip``, its point ``best.json`` (SB3's ``EvalCallback`` keeps one the
+        same way): a learner whose success swings from point to point ends on a draw from that swing, and the
+        best one is kept beside it."""
 
         def __init__(self):
             super().__init__()
             self.points = []
+            self.best = None  # the best point so far, whose model is best_model.zip
             self.next = 0
             self.seconds_before = 0.0  # training time of earlier sessions of a resumed run
             self.eval_seconds = 0.0
@@ -59,8 +71,14 @@ def curve_callback(config: RunConfig, out: Path, every: int, episodes: int):
             r = evaluate(config.env, deterministic_policy(model), episodes=episodes, seed=config.seed + 10_000,
                          batched=True, **training_env_kwargs(config.env_kwargs))  # fmt: skip
             self.eval_seconds += time.perf_counter() - t
-            self.points.append({"timesteps": int(timesteps), "seconds": round(seconds, 2), **r})
+            point = {"timesteps": int(timesteps), "seconds": round(seconds, 2), **r}
+            self.points.append(point)
             (out / "curve.json").write_text(json.dumps(self.points, indent=1))
+            if better(point, self.best):
+                model.save(out / "best_model.tmp.zip")
+                os.replace(out / "best_model.tmp.zip", out / "best_model.zip")
+                self.best = point
+                write_json(out / BEST, point)
             return r
 
         def _on_step(self):
@@ -111,6 +129,7 @@ def curriculum_callback(config: RunConfig, out: Path, curriculum: TorqueCurricul
             super().__init__()
             self.points = list(points or [])
             self.scale = float(self.points[-1]["next_scale"]) if self.points else curriculum.start
+            self.failed = failed_in_a_row(self.points)  # failed checks in a row at this scale
             self.nominal = self.physics = None
             self.next = 0
 
@@ -135,7 +154,8 @@ def curriculum_callback(config: RunConfig, out: Path, curriculum: TorqueCurricul
             r = evaluate(config.env, scaled_policy(deterministic_policy(self.model), self.scale),
                          episodes=curriculum.episodes, seed=config.seed + CHECK_SEEDS, batched=True,
                          **training_env_kwargs(config.env_kwargs))  # fmt: skip
-            before, self.scale = self.scale, curriculum.next_scale(self.scale, r["success_rate"])
+            before = self.scale
+            self.scale, self.failed = curriculum.after_check(self.scale, r["success_rate"], self.failed)
             self.points.append({"timesteps": int(self.model.num_timesteps), "scale": before,
                                 "success_rate": r["success_rate"], "next_scale": self.scale,
                                 "check_seconds": round(time.perf_counter() - t, 2)})  # fmt: skip
@@ -143,7 +163,8 @@ def curriculum_callback(config: RunConfig, out: Path, curriculum: TorqueCurricul
             if self.scale != before:
                 self._apply()
                 limits = np.array2string(self.physics.tau_limits, precision=1, separator=", ")
+                what = "back off" if self.scale > before else "now"
                 print(f"curriculum: {r['success_rate']:.0%} succeed at {before:.2f} times the env's torque limits "
-                      f"({self.model.num_timesteps:,} steps); now {self.scale:.2f} times: {limits} N m", flush=True)  # fmt: skip
+                      f"({self.model.num_timesteps:,} steps); {what} {self.scale:.2f} times: {limits} N m", flush=True)  # fmt: skip
 
     return TorqueCurriculumCallback()

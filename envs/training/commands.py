@@ -19,14 +19,16 @@ from .callbacks import checkpoint_callback, curriculum_callback, curve_callback,
 from .config import RunConfig, TrainOptions
 from .curriculum import TorqueCurriculum, resumed_checks
 from .errors import RunError, RunInterrupted
-from .evaluation import compare, policy_gif
+from .evaluation import compare, evaluate_trained, policy_gif
 from .hyperparams import load_hyperparams, tuned_curriculum
 from .limits import UNSET, real_number
 from .plots import plot_curves
 from .rundir import (
+    BEST,
     check_writable,
     checkpoint_path,
     load_model,
+    load_run,
     prepare_folder,
     read_config,
     read_json,
@@ -86,7 +88,7 @@ def train_command(config: RunConfig | dict, out) -> str:
     # the curriculum's fields that differ from the table's (filled in with the defaults; start always, if none)
     table = TorqueCurriculum.from_dict(tuned_curriculum(config["env"], config["algo"]))
     reference = table.to_dict() if table is not None else {**TorqueCurriculum().to_dict(), "start": None}
-    own = config.get("curriculum") or {}
+    own = RunConfig.with_later_fields(config)["curriculum"] or {}  # a field added since: as the run had it
     if table is not None and not own:
         parts.append(_item("--curriculum", "start", 1))  # the table's curriculum turned off
     parts += [_item("--curriculum", k, v) for k, v in own.items() if reference[k] != v]
@@ -135,7 +137,7 @@ def _finish(model, config: RunConfig, out: Path, options: TrainOptions, curve, w
     plot_curves({title: curve.points}, out / "learning_curve.png", title=title)
     rows = compare(config.env, model, options.eval_episodes, env_kwargs=config.env_kwargs)
     results = {"wall_seconds": wall, "train_seconds": curve.points[-1]["seconds"], "to_90": time_to(curve.points),
-               "config": config.to_dict(), "evaluation": rows}  # fmt: skip
+               "config": config.to_dict(), "evaluation": rows, "best": _best(config, out, options, curve, rows)}  # fmt: skip
     (out / "results.json").write_text(json.dumps(results, indent=2))
     write_state(out, status="complete", timesteps=int(model.num_timesteps), wall_seconds=wall)
     print(
@@ -143,8 +145,26 @@ def _finish(model, config: RunConfig, out: Path, options: TrainOptions, curve, w
     )
     print(table(rows))
     policy_gif(config.env, model, out / "policy.gif", config.env_kwargs)
-    print(f"\nrun folder: {out} (model.zip, learning_curve.png, policy.gif, results.json, tb/)")
+    best = results["best"]
+    if best is not None and best["timesteps"] != model.num_timesteps:
+        print(f"\nthe learning curve's best model (best_model.zip, {best['timesteps']:,} steps): "
+              f"{best['evaluation']['success_rate']:.0%} success on the same episodes (mr-gym eval --run {out} --best)")  # fmt: skip
+    print(f"\nrun folder: {out} (model.zip, best_model.zip, learning_curve.png, policy.gif, results.json, tb/)")
     return out
+
+
+def _best(config: RunConfig, out: Path, options: TrainOptions, curve, rows) -> dict | None:
+    """``best_model.zip`` (the learning curve's best point) on the final evaluation's episodes: its steps, its
+    point's success on the curve, and the row ``"trained"`` it has there (the final model's own row if the best
+    point is the last)."""
+    best = curve.best
+    if best is None:
+        return None
+    row = rows[0]
+    if best["timesteps"] != curve.points[-1]["timesteps"]:
+        _, model = load_run(out, best=True)
+        row = evaluate_trained(config.env, model, options.eval_episodes, env_kwargs=config.env_kwargs)
+    return {"timesteps": best["timesteps"], "curve_success_rate": best["success_rate"], "evaluation": row}
 
 
 @contextmanager
@@ -199,6 +219,23 @@ def _curve_points(path: Path, upto: int) -> list[dict]:
     return [p for p in points if p["timesteps"] <= upto]
 
 
+def _resumed_best(out: Path, upto: int) -> dict | None:
+    """The best curve point a resumed run goes on from: ``best.json``'s if it is at or before the model it loads
+    (``upto`` steps) and its model is there; else none, and a later ``best_model.zip`` (of training that the
+    resume repeats) is removed, as is a damaged ``best.json`` (the run goes on; the next point is the best)."""
+    path = out / BEST
+    try:
+        best = read_json(path, "best curve point") if path.exists() else None
+    except RunError:
+        best = None
+    ok = best is not None and all(real_number(best.get(k)) for k in ("timesteps", "success_rate", "mean_return"))
+    if ok and best["timesteps"] <= upto and (out / "best_model.zip").is_file():
+        return best
+    path.unlink(missing_ok=True)
+    (out / "best_model.zip").unlink(missing_ok=True)
+    return None
+
+
 def resume(run, options: TrainOptions | None = None, *, check: bool = False) -> Path:
     """Continue an interrupted or crashed run to its total steps: from the model an interrupt saved, else from
     its last checkpoint, with the replay buffer for off-policy algorithms. ``check``: stop once the model is
@@ -245,5 +282,6 @@ def resume(run, options: TrainOptions | None = None, *, check: bool = False) -> 
     curve.points = points
     curve.next = (points[-1]["timesteps"] + every) if points else 0
     curve.seconds_before = float(state.get("train_seconds", points[-1]["seconds"] if points else 0.0))
+    curve.best = _resumed_best(out, model.num_timesteps)
     wall = _learn(model, config, out, options, curve, float(state.get("wall_seconds", 0.0)), checks)
     return _finish(model, config, out, options, curve, wall)

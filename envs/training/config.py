@@ -196,7 +196,12 @@ class RunConfig:
     def with_later_fields(cls, d):
         """A ``config.json``'s object with the fields it may lack (:attr:`LATER_FIELDS`) filled in; anything
         else as it is."""
-        return {**cls.LATER_FIELDS, **d} if isinstance(d, dict) else d
+        if not isinstance(d, dict):
+            return d
+        d = {**cls.LATER_FIELDS, **d}
+        if isinstance(d["curriculum"], dict) and d["curriculum"]:  # and the curriculum's fields added since
+            d["curriculum"] = {**TorqueCurriculum.LATER_FIELDS, **d["curriculum"]}
+        return d
 
     @classmethod
     def from_dict(cls, d: dict) -> RunConfig:

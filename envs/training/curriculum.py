@@ -10,7 +10,9 @@ step by step, and the swing grows as it must.
 
 The schedule is driven by the deterministic policy's success, not by the step count: every ``every`` steps it
 runs ``episodes`` seeded episodes (seeds ``seed + 20000`` on) at the limits it trains with, and if at least
-``threshold`` of them succeed the limits are multiplied by ``factor``, never below the env's own (scale 1).
+``threshold`` of them succeed the limits are multiplied by ``factor``, never below the env's own (scale 1). With
+``back_off = N``, ``N`` failed checks in a row at one scale raise it one step again (divided by ``factor``, not
+above ``start``): a policy that lost the catch at a weaker motor relearns it at the stronger one it last passed.
 Each check is counted as training time (it decides what is trained next) and is a point of the run's
 ``curriculum.json``, which ``mr-gym train --resume`` reads back: it goes on from the scale of the last check up
 to the model it resumes. The learning curve and every evaluation of the run are at the env's own limits.
@@ -27,7 +29,7 @@ from mr_gym.symbolic.checks import check_fields
 from .errors import RunError
 from .limits import real_number, whole_number
 
-__all__ = ["CHECK_SEEDS", "TorqueCurriculum", "live_physics", "resumed_checks", "scaled_policy"]
+__all__ = ["CHECK_SEEDS", "TorqueCurriculum", "failed_in_a_row", "live_physics", "resumed_checks", "scaled_policy"]
 
 #: the evaluation seeds of the curriculum's checks start here (past the run's seed; the curve's are at 10000)
 CHECK_SEEDS = 20_000
@@ -39,7 +41,8 @@ class TorqueCurriculum:
 
     ``start`` (>= 1): the first scale; ``factor`` (0 < factor < 1): what a passed check multiplies it by;
     ``threshold`` (0-1]: the deterministic policy's success at the current scale that passes a check;
-    ``every``: steps between checks; ``episodes``: seeded episodes a check runs.
+    ``every``: steps between checks; ``episodes``: seeded episodes a check runs; ``back_off``: failed checks in a
+    row that raise the scale one step (0: never).
     """
 
     start: float = 4.0
@@ -47,6 +50,10 @@ class TorqueCurriculum:
     threshold: float = 0.8
     every: int = 500_000
     episodes: int = 64
+    back_off: int = 0
+
+    #: the fields added since the first runs with a curriculum, as those ran (a run config's older table lacks them)
+    LATER_FIELDS = {"back_off": 0}
 
     def __post_init__(self):
         _number("start", self.start, 1.0, 100.0, "from 1 (the env's own limits) to 100")
@@ -54,6 +61,7 @@ class TorqueCurriculum:
         _number("threshold", self.threshold, 0.0, 1.0, "in (0, 1]", open_low=True)
         object.__setattr__(self, "every", _count("every", self.every, 1, 10**10))
         object.__setattr__(self, "episodes", _count("episodes", self.episodes, 1, 10_000))
+        object.__setattr__(self, "back_off", _count("back_off", self.back_off, 0, 10_000))
         for name in ("start", "factor", "threshold"):
             object.__setattr__(self, name, float(getattr(self, name)))
 
@@ -64,7 +72,7 @@ class TorqueCurriculum:
         if d is None or d == {}:
             return None
         try:
-            d = check_fields("curriculum", d, cls, "a table of start, factor, threshold, every, episodes")
+            d = check_fields("curriculum", d, cls, "a table of start, factor, threshold, every, episodes, back_off")
         except ValueError as e:
             raise RunError(str(e)) from None
         curriculum = cls(**d)
@@ -77,6 +85,17 @@ class TorqueCurriculum:
         """The scale after a check whose success rate was ``success``: lowered by ``factor`` (not below 1) if it
         reached ``threshold``, else kept."""
         return max(1.0, scale * self.factor) if success >= self.threshold else scale
+
+    def after_check(self, scale: float, success: float, failed: int) -> tuple[float, int]:
+        """The scale after a check, and the failed checks in a row at it (``failed`` before this one): lowered on
+        a pass (:meth:`next_scale`); on the ``back_off``-th failure in a row raised one step, not above ``start``,
+        and the count begun again."""
+        if success >= self.threshold:
+            return self.next_scale(scale, success), 0
+        failed += 1
+        if self.back_off and failed >= self.back_off:
+            return min(self.start, scale / self.factor), 0
+        return scale, failed
 
 
 def _number(name, value, low, high, what, open_low=False, open_high=False):
@@ -124,9 +143,21 @@ def scaled_policy(policy_factory, scale: float):
 def resumed_checks(points: list, timesteps: int) -> list:
     """The checks of a run's ``curriculum.json`` up to ``timesteps`` (the model a resume loads: its last checkpoint
     may be older than the last check), each a dict with ``timesteps`` and ``next_scale``; else a
-    :class:`RunError`. The last one's ``next_scale`` is where the resumed run stands."""
+    :class:`RunError`. The last one's ``next_scale`` is where the resumed run stands (:func:`failed_in_a_row`: how
+    many failed checks lead up to it)."""
     for p in points:
         ok = isinstance(p, dict) and all(real_number(p.get(k)) for k in ("timesteps", "next_scale"))
         if not ok or p["next_scale"] < 1.0:
             raise RunError(f"curriculum.json is not a curriculum's checks: a point {p!r} lacks steps and a scale >= 1")
     return [p for p in points if p["timesteps"] <= timesteps]
+
+
+def failed_in_a_row(points: list) -> int:
+    """The failed checks at the end of a run's checks: those that left the scale as it was (a pass lowers it, a
+    back-off raises it)."""
+    n = 0
+    for p in reversed(points):
+        if p["next_scale"] != p.get("scale"):
+            break
+        n += 1
+    return n

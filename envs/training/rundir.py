@@ -3,7 +3,8 @@
 A run folder holds ``config.json`` (the :class:`~.config.RunConfig`), ``state.json`` (how far it got:
 training, interrupted or complete, the last checkpoint), ``model.zip``, ``checkpoints/`` (models, and an
 off-policy run's latest replay buffer), ``tb/`` (TensorBoard), ``curve.json`` and ``learning_curve.png``
-(return and success rate against steps), ``results.json`` (the trained policy beside the model-based
+(return and success rate against steps), ``best_model.zip`` and ``best.json`` (the model of the curve's best
+point, and the point), ``results.json`` (the trained policy beside the model-based
 baseline and a random policy over seeded episodes) and ``policy.gif``.
 """
 
@@ -21,6 +22,7 @@ from .errors import RunError
 from .vecenv import run_vec_env
 
 __all__ = [
+    "BEST",
     "STATE",
     "check_file",
     "check_spaces",
@@ -37,6 +39,8 @@ __all__ = [
 
 #: the run folder's progress: {"status": "training" | "interrupted" | "complete", "timesteps", "checkpoint", ...}
 STATE = "state.json"
+#: the learning curve's best point so far, whose model is ``best_model.zip``
+BEST = "best.json"
 
 
 def read_json(path: Path, what: str, shape: type = dict):
@@ -199,15 +203,24 @@ def check_spaces(spaces: dict, venv, config: RunConfig, path: Path):
             )
 
 
-def load_run(run, checkpoint: int | None = None):
-    """A run folder's config and its trained model (or its checkpoint after ``checkpoint`` steps), its spaces
-    checked against the config's env (:func:`check_spaces`)."""
+def load_run(run, checkpoint: int | None = None, best: bool = False):
+    """A run folder's config and its trained model (or its checkpoint after ``checkpoint`` steps, or with
+    ``best`` the model of its learning curve's best point), its spaces checked against the config's env
+    (:func:`check_spaces`)."""
     run = Path(run)
     cfg_path = run / "config.json"
-    path = run / "model.zip" if checkpoint is None else checkpoint_path(run, checkpoint)
+    if best and checkpoint is not None:
+        raise RunError("--best and --checkpoint name two models; give one")
+    path = run / "model.zip"
+    if best:
+        path = run / "best_model.zip"
+    elif checkpoint is not None:
+        path = checkpoint_path(run, checkpoint)
     try:
-        if not cfg_path.is_file() or (checkpoint is None and not path.is_file()):
+        if not cfg_path.is_file() or (checkpoint is None and not best and not path.is_file()):
             raise RunError(f"{run} holds no trained run (config.json and model.zip)")
+        if best and not path.is_file():
+            raise RunError(f"{run} has no best model yet (best_model.zip: written at the learning curve's first point)")
         if not path.is_file():
             raise RunError(f"{run} has no checkpoint at {checkpoint} steps; it has {_checkpoints(run)}")
     except RunError:
