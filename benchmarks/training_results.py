@@ -78,7 +78,9 @@ def row(results: list[dict]) -> str:
     cell = f"`{r90['command']}`" + (f" (S = {', '.join(map(str, seeds))})" if len(results) > 1 else "")
     success = spread([100 * b["trained"]["success_rate"] for b in by], "{:.0f}", " %")
     bests = [res.get("best") for res in results]
-    if all(bests) and any(b["timesteps"] != res["curve"][-1]["timesteps"] for b, res in zip(bests, results)):
+    # (results.json of before "final" was kept: the best is the final model if it is the curve's last point)
+    if all(bests) and any(not b.get("final", b["timesteps"] == res["curve"][-1]["timesteps"])
+                          for b, res in zip(bests, results)):  # fmt: skip
         best = spread([100 * b["evaluation"]["success_rate"] for b in bests], "{:.0f}", " %")
         success += f"**; the curve's best model: **{best}"
     b, r = by[0]["model-based"], by[0]["random"]

@@ -69,13 +69,24 @@ def test_the_best_model_is_evaluated_on_the_final_episodes(run):
     episodes: the same row ``mr-gym eval --run RUN --best`` prints."""
     config = read_config(run / "config.json")
     best = json.loads((run / "best.json").read_text())
-    curve = SimpleNamespace(best=best, points=[{"timesteps": best["timesteps"] + 1}])
-    got = _best(config, run, training.TrainOptions(eval_episodes=6), curve, [{"policy": "final"}])
-    assert got["timesteps"] == best["timesteps"] and got["evaluation"]["policy"] == "trained"
+    got = _best(config, run, training.TrainOptions(eval_episodes=6), best, [{"policy": "final"}], final=False)
+    assert got["timesteps"] == best["timesteps"] and got["evaluation"]["policy"] == "trained" and not got["final"]
     assert got["evaluation"] == training.evaluate_run(run, episodes=6, best=True)[0]
-    last = SimpleNamespace(best=best, points=[{"timesteps": best["timesteps"]}])
-    assert _best(config, run, training.TrainOptions(), last, [{"policy": "final"}])["evaluation"] == {"policy": "final"}
-    assert _best(config, run, training.TrainOptions(), SimpleNamespace(best=None), []) is None
+    final = _best(config, run, training.TrainOptions(), best, [{"policy": "final"}], final=True)
+    assert final["evaluation"] == {"policy": "final"} and final["final"]
+    assert _best(config, run, training.TrainOptions(), None, [], final=False) is None
+
+
+def test_a_best_point_of_the_last_rollout_is_not_the_final_model(run):
+    """This run's curve points fall on the last step of a rollout, before that rollout's update: the last
+    point has the final model's steps but not its weights, so the best model is evaluated as itself even when it
+    is that point (results.json's row is ``mr-gym eval --best``'s on the same episodes)."""
+    points = json.loads((run / "curve.json").read_text())
+    config = json.loads((run / "config.json").read_text())
+    assert points[-1]["timesteps"] == config["timesteps"]  # no point recorded after the last update
+    results = json.loads((run / "results.json").read_text())
+    assert results["best"]["final"] is False
+    assert results["best"]["evaluation"] == training.evaluate_run(run, episodes=6, best=True)[0]
 
 
 def test_eval_and_render_take_the_best_model(run, capsys):
@@ -118,7 +129,7 @@ def test_the_training_table_shows_a_best_model_that_is_not_the_last():
                   "env_kwargs": {}, "hyperparams": {}}  # fmt: skip
         return {"config": config, "evaluation": rows, "wall_seconds": 60.0, "run": SimpleNamespace(name=f"r-s{seed}"),
                 "curve": [{"timesteps": 100, "seconds": 1.0, "success_rate": final}],
-                "best": {"timesteps": best_steps, "evaluation": {"success_rate": best}}}  # fmt: skip
+                "best": {"timesteps": best_steps, "final": best_steps == 100, "evaluation": {"success_rate": best}}}  # fmt: skip
 
     text = row([result(0, 0.1, 0.5, 50), result(1, 0.3, 0.7, 100)])
     assert "**20 % (10–30)**; the curve's best model: **60 % (50–70)**" in text

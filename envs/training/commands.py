@@ -129,15 +129,19 @@ def _learn(model, config: RunConfig, out: Path, options: TrainOptions, curve, wa
 
 
 def _finish(model, config: RunConfig, out: Path, options: TrainOptions, curve, wall: float) -> Path:
-    if not curve.points or curve.points[-1]["timesteps"] != model.num_timesteps:
+    recorded = not curve.points or curve.points[-1]["timesteps"] != model.num_timesteps
+    if recorded:
         curve.record(model, model.num_timesteps)  # the final point
+    # the final model is the best only if its own point (not one of the last rollout, before its update) is
+    final_is_best = recorded and curve.best is curve.points[-1]
     model.save(out / "model.zip")
     (out / "replay_buffer.pkl").unlink(missing_ok=True)  # an interrupted run's; the run is complete now
     title = f"{config.algo.upper()} on {config.env}"
     plot_curves({title: curve.points}, out / "learning_curve.png", title=title)
     rows = compare(config.env, model, options.eval_episodes, env_kwargs=config.env_kwargs)
     results = {"wall_seconds": wall, "train_seconds": curve.points[-1]["seconds"], "to_90": time_to(curve.points),
-               "config": config.to_dict(), "evaluation": rows, "best": _best(config, out, options, curve, rows)}  # fmt: skip
+               "config": config.to_dict(), "evaluation": rows,
+               "best": _best(config, out, options, curve.best, rows, final_is_best)}  # fmt: skip
     (out / "results.json").write_text(json.dumps(results, indent=2))
     write_state(out, status="complete", timesteps=int(model.num_timesteps), wall_seconds=wall)
     print(
@@ -146,25 +150,25 @@ def _finish(model, config: RunConfig, out: Path, options: TrainOptions, curve, w
     print(table(rows))
     policy_gif(config.env, model, out / "policy.gif", config.env_kwargs)
     best = results["best"]
-    if best is not None and best["timesteps"] != model.num_timesteps:
+    if best is not None and not best["final"]:
         print(f"\nthe learning curve's best model (best_model.zip, {best['timesteps']:,} steps): "
               f"{best['evaluation']['success_rate']:.0%} success on the same episodes (mr-gym eval --run {out} --best)")  # fmt: skip
     print(f"\nrun folder: {out} (model.zip, best_model.zip, learning_curve.png, policy.gif, results.json, tb/)")
     return out
 
 
-def _best(config: RunConfig, out: Path, options: TrainOptions, curve, rows) -> dict | None:
-    """``best_model.zip`` (the learning curve's best point) on the final evaluation's episodes: its steps, its
-    point's success on the curve, and the row ``"trained"`` it has there (the final model's own row if the best
-    point is the last)."""
-    best = curve.best
+def _best(config: RunConfig, out: Path, options: TrainOptions, best: dict | None, rows, final: bool) -> dict | None:
+    """``best_model.zip`` (the learning curve's ``best`` point) on the final evaluation's episodes: its steps,
+    its point's success on the curve, whether it is the ``final`` model, and the row ``"trained"`` it has there
+    (the final model's own, ``rows[0]``, if it is the final model)."""
     if best is None:
         return None
     row = rows[0]
-    if best["timesteps"] != curve.points[-1]["timesteps"]:
+    if not final:
         _, model = load_run(out, best=True)
         row = evaluate_trained(config.env, model, options.eval_episodes, env_kwargs=config.env_kwargs)
-    return {"timesteps": best["timesteps"], "curve_success_rate": best["success_rate"], "evaluation": row}
+    return {"timesteps": best["timesteps"], "curve_success_rate": best["success_rate"], "final": final,
+            "evaluation": row}  # fmt: skip
 
 
 @contextmanager
