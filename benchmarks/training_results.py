@@ -7,8 +7,8 @@ Runs whose ``config.json`` differ only in the seed are one row: the trained poli
 100 seeded evaluation episodes (mean, and the range over the seeds), the time to 90 % success on the learning
 curve (training seconds, evaluations not counted; and environment steps), the wall time of the whole run, the
 model-based baseline and a random policy on the same episodes (all from the runs' ``results.json`` and
-``curve.json``; where the learning curve's best model is not the last, its success on the same episodes
-beside), and the command that trained them (rebuilt from ``config.json``; ``--seed S`` for each
+``curve.json``; beside it the learning curve's best models' success on the same episodes, where one is another
+model with another success), and the command that trained them (rebuilt from ``config.json``; ``--seed S`` for each
 seed). ``--docs`` copies each row's first learning curve and policy GIF there; ``--compare`` draws the given
 runs' curves on one plot, against steps and against seconds.
 """
@@ -78,9 +78,11 @@ def row(results: list[dict]) -> str:
     cell = f"`{r90['command']}`" + (f" (S = {', '.join(map(str, seeds))})" if len(results) > 1 else "")
     success = spread([100 * b["trained"]["success_rate"] for b in by], "{:.0f}", " %")
     bests = [res.get("best") for res in results]
-    # (results.json of before "final" was kept: the best is the final model if it is the curve's last point)
+    # where a seed's best model is another model with another success (results.json of before "final" was kept:
+    # the best is the final model if it is the curve's last point)
     if all(bests) and any(not b.get("final", b["timesteps"] == res["curve"][-1]["timesteps"])
-                          for b, res in zip(bests, results)):  # fmt: skip
+                          and b["evaluation"]["success_rate"] != f["trained"]["success_rate"]
+                          for b, res, f in zip(bests, results, by)):  # fmt: skip
         best = spread([100 * b["evaluation"]["success_rate"] for b in bests], "{:.0f}", " %")
         success += f"**; the curve's best model: **{best}"
     b, r = by[0]["model-based"], by[0]["random"]

@@ -133,4 +133,5 @@ def test_the_training_table_shows_a_best_model_that_is_not_the_last():
 
     text = row([result(0, 0.1, 0.5, 50), result(1, 0.3, 0.7, 100)])
     assert "**20 % (10–30)**; the curve's best model: **60 % (50–70)**" in text
-    assert "best model" not in row([result(0, 0.1, 0.1, 100)])
+    assert "best model" not in row([result(0, 0.1, 0.1, 100)])  # the final model is the best
+    assert "best model" not in row([result(0, 0.0, 0.0, 50)])  # another model, the same success
