@@ -96,7 +96,7 @@ def trained_ppo(env_id: str, episodes: int, algo: str = "ppo", best: bool = Fals
     ``episodes`` seeded targets, on the env as it was trained (its ``env_kwargs``: ``gravity_compensation`` for
     the Panda's pose); ``[]`` without them. ``best``: each run's learning-curve best model instead of its last
     (runs that kept one)."""
-    from mr_gym.envs.training.evaluation import deterministic_policy
+    from mr_gym.envs.training.evaluation import evaluate_trained
     from mr_gym.envs.training.rundir import load_run
 
     from .results import ROOT
@@ -106,8 +106,7 @@ def trained_ppo(env_id: str, episodes: int, algo: str = "ppo", best: bool = Fals
     for run in sorted((ROOT / "runs").glob(f"{stem}-{algo}-s*")):
         if (run / "results.json").exists() and (not best or (run / "best_model.zip").exists()):
             config, model = load_run(run, best=best)
-            out.append(baselines.evaluate(env_id, deterministic_policy(model), episodes=episodes, batched=True,
-                                          **config.env_kwargs))  # fmt: skip
+            out.append(evaluate_trained(env_id, model, episodes, env_kwargs=config.env_kwargs))
     return out
 
 

@@ -89,10 +89,10 @@ def run(episodes: int = 100, num_envs: int = 1024) -> tuple[str, dict]:
     return text, res
 
 
-def _learner_row(env_id, algo, ppo, curves, want, minutes) -> list[str]:
-    """The row of ``algo``'s runs of ``env_id`` (``ppo``: their evaluations; ``curves``: :func:`_curve_best`)."""
+def _learner_row(env_id, algo, trained, curves, want, minutes) -> list[str]:
+    """The row of ``algo``'s runs of ``env_id`` (``trained``: their evaluations; ``curves``: :func:`_curve_best`)."""
     name = algo.upper()
-    if ppo:
+    if trained:
         reach = [c for c in curves if c["reached"]]
         short = [c["point"] for c in curves if not c["reached"]]  # each one's best point
         best = max(short, key=lambda point: point["success_rate"], default=None)
@@ -104,8 +104,8 @@ def _learner_row(env_id, algo, ppo, curves, want, minutes) -> list[str]:
             when = f"{want:.0%} after {np.mean([c['point']['seconds'] for c in reach]) / 60:.1f} min"
             if short:
                 when += f" ({len(reach)} of {len(curves)} seeds; the others' best {best['success_rate']:.0%})"
-        return [f"`{env_id}`, {name} on 256 arms ({len(ppo)} seed{'s' * (len(ppo) > 1)}), the same episodes",
-                f"{100 * np.mean([p['success_rate'] for p in ppo]):.0f} %", when, "-",
+        return [f"`{env_id}`, {name} on 256 arms ({len(trained)} seed{'s' * (len(trained) > 1)}), the same episodes",
+                f"{100 * np.mean([p['success_rate'] for p in trained]):.0f} %", when, "-",
                 f">= {want:.0%} within {minutes} min"]  # fmt: skip
     # trained elsewhere: its row of the training table is what there is
     return [f"`{env_id}`, {name} on 256 arms", "no run on this machine", "the training table's row: docs/training.md",

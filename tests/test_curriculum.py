@@ -156,7 +156,7 @@ def test_the_callback_lowers_the_training_limits_only_after_a_passed_check(tmp_p
     np.testing.assert_allclose(limits, nominal * np.array([[4], [4], [2], [1], [1]]))
     points = json.loads((tmp_path / "curriculum.json").read_text())
     assert [(p["scale"], p["next_scale"]) for p in points] == [(4, 4), (4, 2), (2, 1)]  # none at scale 1
-    assert not (tmp_path / "curriculum.json.tmp").exists()  # written whole, then named
+    assert not (tmp_path / "curriculum.tmp.json").exists()  # written whole, then named
 
 
 def test_the_callback_backs_off_after_failed_checks_in_a_row_and_a_resume_counts_them(tmp_path, monkeypatch):

@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import json
-import os
 import time
 from pathlib import Path
 
@@ -14,7 +13,7 @@ from ..baselines import evaluate
 from .config import RunConfig
 from .curriculum import CHECK_SEEDS, TorqueCurriculum, failed_in_a_row, live_physics, scaled_policy
 from .evaluation import deterministic_policy
-from .rundir import BEST, checkpoint_path, write_json, write_state
+from .rundir import BEST, checkpoint_path, write_json, write_state, write_whole
 from .vecenv import training_env_kwargs
 
 __all__ = ["better", "checkpoint_callback", "curriculum_callback", "curve_callback", "time_to"]
@@ -75,8 +74,7 @@ def curve_callback(config: RunConfig, out: Path, every: int, episodes: int):
             self.points.append(point)
             (out / "curve.json").write_text(json.dumps(self.points, indent=1))
             if better(point, self.best):
-                model.save(out / "best_model.tmp.zip")
-                os.replace(out / "best_model.tmp.zip", out / "best_model.zip")
+                write_whole(model.save, out / "best_model.zip")
                 self.best = point
                 write_json(out / BEST, point)
             return r
@@ -108,10 +106,8 @@ def checkpoint_callback(out: Path, every: int, off_policy: bool):
             folder.mkdir(exist_ok=True)
             steps = int(self.model.num_timesteps)
             if off_policy:
-                self.model.save_replay_buffer(folder / "replay_buffer.tmp.pkl")
-                os.replace(folder / "replay_buffer.tmp.pkl", folder / "replay_buffer.pkl")
-            self.model.save(folder / "model.tmp.zip")
-            os.replace(folder / "model.tmp.zip", checkpoint_path(out, steps))
+                write_whole(self.model.save_replay_buffer, folder / "replay_buffer.pkl")
+            write_whole(self.model.save, checkpoint_path(out, steps))
             write_state(out, checkpoint=steps, replay_buffer_steps=steps if off_policy else None)
 
     return Checkpoints()
@@ -129,7 +125,6 @@ def curriculum_callback(config: RunConfig, out: Path, curriculum: TorqueCurricul
             super().__init__()
             self.points = list(points or [])
             self.scale = float(self.points[-1]["next_scale"]) if self.points else curriculum.start
-            self.failed = failed_in_a_row(self.points)  # failed checks in a row at this scale
             self.nominal = self.physics = None
             self.next = 0
 
@@ -155,7 +150,7 @@ def curriculum_callback(config: RunConfig, out: Path, curriculum: TorqueCurricul
                          episodes=curriculum.episodes, seed=config.seed + CHECK_SEEDS, batched=True,
                          **training_env_kwargs(config.env_kwargs))  # fmt: skip
             before = self.scale
-            self.scale, self.failed = curriculum.after_check(self.scale, r["success_rate"], self.failed)
+            self.scale, _ = curriculum.after_check(self.scale, r["success_rate"], failed_in_a_row(self.points))
             self.points.append({"timesteps": int(self.model.num_timesteps), "scale": before,
                                 "success_rate": r["success_rate"], "next_scale": self.scale,
                                 "check_seconds": round(time.perf_counter() - t, 2)})  # fmt: skip

@@ -35,6 +35,7 @@ __all__ = [
     "read_json",
     "read_state",
     "write_state",
+    "write_whole",
 ]
 
 #: the run folder's progress: {"status": "training" | "interrupted" | "complete", "timesteps", "checkpoint", ...}
@@ -142,11 +143,18 @@ def read_state(out: Path) -> dict:
     return state
 
 
-def write_json(path: Path, data):
-    """``data`` as JSON at ``path``, written whole (beside it) before it replaces the old file."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1))
+def write_whole(save, path: Path):
+    """``save(tmp)`` writes the file beside ``path`` (``NAME.tmp.SUFFIX``), which then replaces ``path``: a
+    reader, or a run cut off mid-write, never finds it half written."""
+    path = Path(path)
+    tmp = path.with_name(f"{path.stem}.tmp{path.suffix}")
+    save(tmp)
     os.replace(tmp, path)
+
+
+def write_json(path: Path, data):
+    """``data`` as JSON at ``path``, written whole (:func:`write_whole`)."""
+    write_whole(lambda tmp: tmp.write_text(json.dumps(data, indent=1)), path)
 
 
 def write_state(out: Path, **state):
