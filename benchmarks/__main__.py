@@ -2,7 +2,7 @@
 from the same numbers (:mod:`benchmarks.results`).
 
     python -m benchmarks [--ik-targets 1000] [--training RUN ...] [--no-docs]
-    python -m benchmarks --only parametric randomization derivatives tasks
+    python -m benchmarks --only parametric randomization derivatives tasks envs scaling
 
 ``--only`` runs the named benchmarks alone and rewrites their blocks and their rows of the targets table, the rest
 of ``RESULTS.md`` kept (a machine without the trained runs the robustness and training rows read, say).
@@ -59,6 +59,8 @@ ONLY = {
     "derivatives": (derivatives.run, results.derivative_targets),
     "tasks": (tasks.run, results.task_targets),
     "sb3_adapter": (sb3_adapter.run, results.adapter_targets),
+    "envs": (envs_speed.run, results.env_targets),
+    "scaling": (scaling.run, results.scaling_targets),
 }
 
 

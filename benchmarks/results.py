@@ -46,10 +46,7 @@ def targets(
         ("UR5 batch of 1024 vs `aba`, per state", "<= 0.3x", per_state / fd["pinocchio_us"], "{:.2f}x"),
         ("UR5 cold: derived and forward dynamics compiled", "<= 60 s", cold, "{:.1f} s"),
         ("UR5 warm load", "<= 1 s", warm_load, "{:.2f} s"),
-        ("`mr/Reach2R-v0` vs Reacher-v5", ">= 3x", env["mr/Reach2R-v0"], "{:.1f}x"),
-        ("`mr/ReachUR5-v0` vs Reacher-v5", ">= 2x", env["mr/ReachUR5-v0"], "{:.1f}x"),
-        ("`mr/Reach2R-v0`, 1024 envs, vs Reacher-v5", ">= 100x", env["mr/Reach2R-v0 x1024"], "{:.0f}x"),
-        ("`mr/ReachUR5-v0`, 1024 envs, vs Reacher-v5", ">= 30x", env["mr/ReachUR5-v0 x1024"], "{:.0f}x"),
+        *env_targets(env),
         ("UR5 IK solved within 1e-7 (random targets and guesses)", ">= 99.9 %", 100 * iks["ur5"]["solved"], "{:.1f} %"),
         ("UR5 IK, median time a solve", "<= 50 µs", iks["ur5"]["median_us"], "{:.0f} µs"),
         ("Panda IK solved within 1e-7, within its joint limits", ">= 99.9 %", 100 * iks["panda"]["solved"], "{:.1f} %"),
@@ -84,17 +81,33 @@ def targets(
             ('PPO Reach2R quiet, vs the env\'s own thread choice (the default before)', "<= 1.1x",
              quiet / load['quiet, threads="auto"'], "{:.2f}x"),
         ]  # fmt: skip
-    panda, ur5 = scale.get("panda (URDF)"), scale.get("ur5")
-    if panda and ur5:
-        rows += [
-            ("Panda from URDF to a ready env, cold", "<= 15 s", panda["env_ready"], "{:.1f} s"),
-            ("UR5 to a ready env, cold", "<= 10 s", ur5["env_ready"], "{:.1f} s"),
-            ("Panda full model (Christoffel included), cold", "<= 60 s", panda["full"], "{:.1f} s"),
-            ("Panda forward dynamics vs `aba`", "<= 1.0x", panda["fd_us"] / panda["aba_us"], "{:.2f}x"),
-            ("Panda batch of 1024 vs `aba`, per state", "<= 0.3x", panda["batch_us"] / panda["aba_us"], "{:.2f}x"),
-        ]
+    rows += scaling_targets(scale)
     rows += extra or []
     return table(TARGET_HEADER, target_lines(rows))
+
+
+def env_targets(env: dict) -> list:
+    """The throughput rows of the targets table (:mod:`benchmarks.envs_speed`'s ratios to Reacher-v5)."""
+    return [
+        ("`mr/Reach2R-v0` vs Reacher-v5", ">= 3x", env["mr/Reach2R-v0"], "{:.1f}x"),
+        ("`mr/ReachUR5-v0` vs Reacher-v5", ">= 2x", env["mr/ReachUR5-v0"], "{:.1f}x"),
+        ("`mr/Reach2R-v0`, 1024 envs, vs Reacher-v5", ">= 100x", env["mr/Reach2R-v0 x1024"], "{:.0f}x"),
+        ("`mr/ReachUR5-v0`, 1024 envs, vs Reacher-v5", ">= 30x", env["mr/ReachUR5-v0 x1024"], "{:.0f}x"),
+    ]
+
+
+def scaling_targets(scale: dict) -> list:
+    """The cold-build and Panda rows of the targets table (:mod:`benchmarks.scaling`'s numbers)."""
+    panda, ur5 = scale.get("panda (URDF)"), scale.get("ur5")
+    if not (panda and ur5):
+        return []
+    return [
+        ("Panda from URDF to a ready env, cold", "<= 15 s", panda["env_ready"], "{:.1f} s"),
+        ("UR5 to a ready env, cold", "<= 10 s", ur5["env_ready"], "{:.1f} s"),
+        ("Panda full model (Christoffel included), cold", "<= 60 s", panda["full"], "{:.1f} s"),
+        ("Panda forward dynamics vs `aba`", "<= 1.0x", panda["fd_us"] / panda["aba_us"], "{:.2f}x"),
+        ("Panda batch of 1024 vs `aba`, per state", "<= 0.3x", panda["batch_us"] / panda["aba_us"], "{:.2f}x"),
+    ]
 
 
 TARGET_HEADER = ["target", "bound", "this run", "met"]

@@ -2,13 +2,15 @@
 
 This file is a template: :meth:`CompiledModel.companion <mr_gym.symbolic.compiler.CompiledModel.companion>`
 writes it out for each robot, beside the robot's generated model module, with the block between the two
-``model kernels`` lines replaced by an import of that model's own kernels (``step_work``, ``fk_1``,
-``gravity_forces_1``). numba caches the result on disk like any module's kernels, so a fresh process loads
+``model kernels`` lines replaced by an import of that model's own kernels (``step_rows``, ``fk_1``,
+``gravity_forces_1``, ...). numba caches the result on disk like any module's kernels, so a fresh process loads
 the whole fused step instead of compiling it. Between the markers, stand-ins (the compiler template's unit
 model, ``N = 2``) make this file a module of its own that the linter reads and the tests can run.
 
-Each kernel has a serial and a ``parallel=True`` build; the batch's :class:`~mr_gym.symbolic.jit.threads.ThreadChoice`
-picks between them. Every arm's arithmetic is the same in both builds.
+Each task kernel has a serial and a ``parallel=True`` build; the batch's
+:class:`~mr_gym.symbolic.jit.threads.ThreadChoice` picks between them. Every arm's arithmetic is the same in both
+builds. The physics of a batch, :func:`arms` around the model's lane kernels, is in :mod:`mr_gym.envs.fused_lanes`
+(a companion of its own, so that a single env, :func:`physics_few_serial`, never compiles the lane code).
 """
 
 import math
@@ -18,12 +20,13 @@ import numpy as np
 from numba import njit
 
 from mr_gym.envs.kernels import link_clearances, place_spheres, skeleton_into
+from mr_gym.symbolic.compiler.template import LANES
 from mr_gym.symbolic.jit.angles import wrap_angle
 from mr_gym.symbolic.jit.lie import log6_into
 
 # isort: split
-# -- model kernels: fk_1, gravity_forces_1, step_work --
-from mr_gym.symbolic.compiler.template import N, step_work  # noqa: F401 - the unit model: M = I, h = 0
+# -- model kernels: fk_1, gravity_forces_1, step_each, lane_work --
+from mr_gym.symbolic.compiler.template import N, lane_work, step_each  # noqa: F401 - the unit model: M = I, h = 0
 
 
 @njit(cache=True, nogil=True)
@@ -66,7 +69,8 @@ def kernels_into(signatures: dict):
 kernel = kernels_into(SIGNATURES)
 
 
-_ARMS = (
+#: the numba argument types of the physics kernels (this module's physics_few_serial, fused_lanes' two builds)
+PHYSICS_ARGS = (
     "float64[:, ::1], float64[:, ::1], float64[:, ::1], float64[::1], float64[::1], float64[::1], boolean[::1], "
     "float64[:, ::1], float64, int64, int64, boolean, boolean, boolean[::1], boolean[::1]"
 )
@@ -117,40 +121,63 @@ def restore_or_wrap(q, qd, b, q0, qd0, wrap, finite):
 
 
 @njit(cache=True, nogil=True)
-def arms(lo, hi, q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim, dt, substeps, method, velocity, gravity_comp,
-         unstable, at_limit):  # fmt: skip
-    """Arms ``lo`` to ``hi - 1`` of the batch, one control step each (see :func:`physics_serial`)."""
+def end_step(q, qd, b, qd_lim, wrap, q0, qd0, hit, unstable, at_limit):
+    """Arm ``b`` after its control step: its speeds limited, flagged ``unstable`` (its state restored to ``(q0,
+    qd0)``) if not finite, ``at_limit`` if it ``hit`` a stop, its wrapping joints wrapped."""
+    finite = limit_speeds(q, qd, b, qd_lim)
+    unstable[b] = not finite
+    at_limit[b] = hit and finite
+    restore_or_wrap(q, qd, b, q0, qd0, wrap, finite)
+
+
+# inlined into each physics kernel in numba's IR, never compiled on its own: numba cannot cache a function that takes
+# other kernels as arguments (its callers can, with them inlined), and LLVM optimizes the lane code linked into a
+# physics kernel once less (a cold build of the UR5's batch physics 1 s shorter)
+@njit(cache=True, nogil=True, inline="always")
+def arms(step, gravity, work, lo, hi, q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim, dt, substeps, method,
+         velocity, gravity_comp, unstable, at_limit):  # fmt: skip
+    """Arms ``lo`` to ``hi - 1`` of the batch, one control step each (see :func:`physics_serial`), a block of up to
+    ``LANES`` arms at a time through ``step``: the model's ``step_rows`` (side by side, vectorized over the arms, in
+    a block of at least its ``MIN_LANES``) or ``step_each`` (one at a time); ``gravity`` is its ``gravity_forces_1``,
+    ``work`` its ``lane_work``. A block starts at a multiple of ``LANES``, so the serial and the parallel builds make
+    the same blocks and the same bits. The model's kernels are arguments (numba specialises on each), so that
+    :mod:`mr_gym.envs.fused_lanes` steps batches with this same code around the lane kernels, which this module
+    does not import (a single env never compiles them)."""
     n = q.shape[1]
-    tau = np.empty(n)
     g = np.zeros(n)
-    q0 = np.empty(n)
-    qd0 = np.empty(n)
-    Mw = np.empty((n, n))  # the integrator's work arrays, allocated once per chunk
-    work = np.empty((9, n))
-    for b in range(lo, hi):
-        for j in range(n):
-            a[b, j] = min(1.0, max(-1.0, a[b, j]))
-            q0[j] = q[b, j]
-            qd0[j] = qd[b, j]
-        hit = False
-        if velocity:
+    q0 = np.empty((LANES, n))
+    qd0 = np.empty((LANES, n))
+    hit = np.zeros(LANES, np.bool_)
+    T, D, W, Mw, k = np.empty((LANES, n)), np.empty((LANES, n)), work(), np.empty((n, n)), np.empty((9, n))
+    for r in range(LANES):
+        D[r] = damping
+    h = dt / substeps
+    for c0 in range(lo, hi, LANES):
+        c1 = min(hi, c0 + LANES)
+        for b in range(c0, c1):
+            hit[b - c0] = False
             for j in range(n):
-                qd[b, j] = a[b, j] * qd_lim[j]
-                q[b, j] += dt * qd[b, j]
-            hit = stops(q[b], qd[b], wrap, q_lim)
-        else:  # compensation and damping re-evaluated every substep: they are physics, not the controller
-            h = dt / substeps
-            for _ in range(substeps):
-                if gravity_comp:
-                    gravity_forces_1(q[b], g)
+                a[b, j] = min(1.0, max(-1.0, a[b, j]))
+                q0[b - c0, j] = q[b, j]
+                qd0[b - c0, j] = qd[b, j]
+        if velocity:
+            for b in range(c0, c1):
                 for j in range(n):
-                    tau[j] = a[b, j] * tau_lim[j] + g[j]
-                step_work(q[b], qd[b], tau, damping, h, 1, method, Mw, work)
-                hit = stops(q[b], qd[b], wrap, q_lim) or hit
-        finite = limit_speeds(q, qd, b, qd_lim)
-        unstable[b] = not finite
-        at_limit[b] = hit and finite
-        restore_or_wrap(q, qd, b, q0, qd0, wrap, finite)
+                    qd[b, j] = a[b, j] * qd_lim[j]
+                    q[b, j] += dt * qd[b, j]
+                hit[b - c0] = stops(q[b], qd[b], wrap, q_lim)
+        else:  # compensation and damping re-evaluated every substep: they are physics, not the controller
+            for _ in range(substeps):
+                for b in range(c0, c1):
+                    if gravity_comp:
+                        gravity(q[b], g)
+                    for j in range(n):
+                        T[b - c0, j] = a[b, j] * tau_lim[j] + g[j]
+                step(q, qd, c0, c1, T, D, h, method, W, Mw, k)
+                for b in range(c0, c1):
+                    hit[b - c0] = stops(q[b], qd[b], wrap, q_lim) or hit[b - c0]
+        for b in range(c0, c1):
+            end_step(q, qd, b, qd_lim, wrap, q0[b - c0], qd0[b - c0], hit[b - c0], unstable, at_limit)
 
 
 @njit(cache=True, nogil=True)
@@ -164,38 +191,22 @@ def bad_actions(a):
     return bad
 
 
-@kernel(f"int64({_ARMS})")
-def physics_serial(q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim, dt, substeps, method, velocity, gravity_comp,
-                   unstable, at_limit):  # fmt: skip
-    """One control step of every arm, in place: clip ``a[b]`` to [-1, 1]; torque control integrates
-    ``M qdd = a tau_lim (+ g(q)) - c - g - damping qd`` with the model's ``step_work`` one substep at a time
-    (compensation re-evaluated every substep; the damping implicit in semi-implicit Euler, at every stage in
-    RK4); velocity control sets ``qd = a qd_lim`` and ``q += dt qd``. Joints that do not wrap stop at
-    ``q_lim`` (flagged per arm in ``at_limit``); speeds are limited to ``qd_lim``; a state that left the
-    finite numbers is restored and flagged in ``unstable``; wrapping joints are wrapped into [-pi, pi).
-    Returns the count of non-finite actions, having changed nothing if it is not zero (the caller raises)."""
+@kernel(f"int64({PHYSICS_ARGS})")
+def physics_few_serial(q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim, dt, substeps, method, velocity,
+                       gravity_comp, unstable, at_limit):  # fmt: skip
+    """One control step of every arm of a batch of fewer arms than the model's ``MIN_LANES`` (a single env's), in
+    place: :func:`mr_gym.envs.fused_lanes.physics_serial` (see there) with each arm stepped alone (the model's
+    ``step_each``, which its ``step_rows`` calls for so few: the same arithmetic, the same bits), and none of the
+    lane code compiled, so that a single env's first build is as short as it was before the lanes."""
     bad = bad_actions(a)
     if bad == 0:
-        arms(0, q.shape[0], q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim, dt, substeps, method, velocity,
-             gravity_comp, unstable, at_limit)  # fmt: skip
+        arms(step_each, gravity_forces_1, lane_work, 0, q.shape[0], q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim,
+             dt, substeps, method, velocity, gravity_comp, unstable, at_limit)  # fmt: skip
     return bad
 
 
-#: arms a chunk of the parallel build (its work arrays are allocated once a chunk)
-CHUNK = 16
-
-
-@kernel(f"int64({_ARMS})", parallel=True)
-def physics_parallel(q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim, dt, substeps, method, velocity,
-                     gravity_comp, unstable, at_limit):  # fmt: skip
-    """:func:`physics_serial` with the batch split into chunks of :data:`CHUNK` arms, run across the threads."""
-    bad = bad_actions(a)
-    if bad == 0:
-        B = q.shape[0]
-        for c in numba.prange((B + CHUNK - 1) // CHUNK):
-            arms(c * CHUNK, min(B, (c + 1) * CHUNK), q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim, dt, substeps,
-                 method, velocity, gravity_comp, unstable, at_limit)  # fmt: skip
-    return bad
+#: arms a chunk of a parallel build (its work arrays are allocated once a chunk): four lane blocks
+CHUNK = 4 * LANES
 
 
 @njit(cache=True, nogil=True)

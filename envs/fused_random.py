@@ -3,10 +3,10 @@ friction, actuator strength, action delay and observation noise.
 
 A companion template, as :mod:`mr_gym.envs.fused` is (see there): written out for each robot beside its model,
 the block between the two ``model kernels`` lines replaced by an import of the model's kernels (``gravity_forces_1``
-and ``step_work``, the nominal arm's, and ``step_work_p``, the integrator of its parametric module, which takes each
-arm's ten inertial parameters a link at run time), and cached by numba on disk. Arms whose inertias are not drawn
-step with the nominal (baked) ``step_work``. The arithmetic of an arm is :mod:`mr_gym.envs.fused`'s (its joint stops,
-speed limiter and instability check), with the applied torque
+and ``step_rows``, the nominal arm's integrator of a block of arms, and ``step_rows_p``, the same of its
+parametric module, which takes each arm's ten inertial parameters a link at run time), and cached by numba on disk.
+Arms whose inertias are not drawn step with the nominal (baked) ``step_rows``, side by side. The arithmetic of an
+arm is :mod:`mr_gym.envs.fused`'s (its joint stops, speed limiter and instability check), with the applied torque
 
     tau = u tau_lim s (+ g(q)) - f sigma(qd / v_f),   sigma(x) = x / sqrt(1 + x^2)
 
@@ -24,14 +24,16 @@ import numba
 import numpy as np
 from numba import njit
 
-from mr_gym.envs.fused import CHUNK, bad_actions, kernels_into, limit_speeds, restore_or_wrap, stops
+from mr_gym.envs.fused import CHUNK, bad_actions, end_step, kernels_into, stops
 from mr_gym.envs.kernels import fill_normal
 from mr_gym.envs.randomization import FRICTION_SPEED
+from mr_gym.symbolic.compiler.template import LANES
 
 # isort: split
-# -- model kernels: gravity_forces_1, step_work, step_work_p --
-from mr_gym.envs.fused import gravity_forces_1, step_work  # the stand-ins: the unit model, no gravity
-from mr_gym.symbolic.compiler.template_parametric import step_work_p
+# -- model kernels: gravity_forces_1, lane_work, step_rows, step_rows_p --
+from mr_gym.envs.fused import gravity_forces_1  # the stand-ins: the unit model, no gravity
+from mr_gym.symbolic.compiler.template import lane_work, step_rows
+from mr_gym.symbolic.compiler.template_parametric import step_rows_p
 
 # -- end of model kernels --
 
@@ -61,54 +63,67 @@ def friction_terms(tau, beff, qd, damping, friction):
 
 
 @njit(cache=True, nogil=True)
+def random_torques(q, qd, b, u, tau_lim, scale, gravity_comp, damping, friction, g, tau, beff):
+    """Arm ``b``'s applied torques ``tau`` (module doc) for its clipped (or delayed) action ``u`` and its damping
+    ``beff`` with the friction's slope, at its state now."""
+    if gravity_comp:
+        gravity_forces_1(q[b], g)
+    for j in range(q.shape[1]):
+        tau[j] = u[j] * tau_lim[j] * scale[b, j] + g[j]
+    friction_terms(tau, beff, qd[b], damping[b], friction[b])
+
+
+# inlined into each physics kernel in numba's IR, never compiled on its own, as mr_gym.envs.fused.arms is: LLVM
+# optimizes the lane code linked into a physics kernel once less
+@njit(cache=True, nogil=True, inline="always")
 def arms_random(lo, hi, q, qd, a, tau_lim, scale, qd_lim, damping, friction, params, delay, pending, wrap, q_lim,
                 dt, substeps, method, velocity, gravity_comp, inertial, unstable, at_limit, noise_std, noise,
                 streams):  # fmt: skip
-    """Arms ``lo`` to ``hi - 1``, one control step each (see :func:`physics_random_serial`)."""
+    """Arms ``lo`` to ``hi - 1``, one control step each (see :func:`physics_random_serial`): a block of up to
+    ``LANES`` arms at a time through the nominal model's ``step_rows``, as :func:`mr_gym.envs.fused.arms` steps them;
+    arms with their own inertial parameters through the parametric module's ``step_rows_p``, side by side too."""
     n = q.shape[1]
-    tau = np.empty(n)
-    beff = np.empty(n)
-    u = np.empty(n)
+    u = np.empty((LANES, n))
     g = np.zeros(n)
-    q0 = np.empty(n)
-    qd0 = np.empty(n)
-    Mw = np.empty((n, n))
-    work = np.empty((9, n))
-    for b in range(lo, hi):
-        for j in range(n):
-            a[b, j] = min(1.0, max(-1.0, a[b, j]))
-            if delay[b]:
-                u[j] = pending[b, j]
-                pending[b, j] = a[b, j]
-            else:
-                u[j] = a[b, j]
-            q0[j] = q[b, j]
-            qd0[j] = qd[b, j]
-        hit = False
-        if velocity:
+    q0 = np.empty((LANES, n))
+    qd0 = np.empty((LANES, n))
+    hit = np.zeros(LANES, np.bool_)
+    T, D, W, Mw, work = np.empty((LANES, n)), np.empty((LANES, n)), lane_work(), np.empty((n, n)), np.empty((9, n))
+    h = dt / substeps
+    for c0 in range(lo, hi, LANES):
+        c1 = min(hi, c0 + LANES)
+        for b in range(c0, c1):
+            hit[b - c0] = False
             for j in range(n):
-                qd[b, j] = u[j] * qd_lim[j] * scale[b, j]
-                q[b, j] += dt * qd[b, j]
-            hit = stops(q[b], qd[b], wrap, q_lim)
-        else:
-            h = dt / substeps
-            for _ in range(substeps):
-                if gravity_comp:
-                    gravity_forces_1(q[b], g)
-                for j in range(n):
-                    tau[j] = u[j] * tau_lim[j] * scale[b, j] + g[j]
-                friction_terms(tau, beff, qd[b], damping[b], friction[b])
-                if inertial:
-                    step_work_p(q[b], qd[b], tau, beff, params[b], h, 1, method, Mw, work)
+                a[b, j] = min(1.0, max(-1.0, a[b, j]))
+                if delay[b]:
+                    u[b - c0, j] = pending[b, j]
+                    pending[b, j] = a[b, j]
                 else:
-                    step_work(q[b], qd[b], tau, beff, h, 1, method, Mw, work)
-                hit = stops(q[b], qd[b], wrap, q_lim) or hit
-        finite = limit_speeds(q, qd, b, qd_lim)
-        unstable[b] = not finite
-        at_limit[b] = hit and finite
-        restore_or_wrap(q, qd, b, q0, qd0, wrap, finite)
-        if noise_std > 0.0:
-            fill_normal(noise[b], noise_std, streams[b])
+                    u[b - c0, j] = a[b, j]
+                q0[b - c0, j] = q[b, j]
+                qd0[b - c0, j] = qd[b, j]
+        if velocity:
+            for b in range(c0, c1):
+                for j in range(n):
+                    qd[b, j] = u[b - c0, j] * qd_lim[j] * scale[b, j]
+                    q[b, j] += dt * qd[b, j]
+                hit[b - c0] = stops(q[b], qd[b], wrap, q_lim)
+        else:
+            for _ in range(substeps):
+                for b in range(c0, c1):
+                    random_torques(q, qd, b, u[b - c0], tau_lim, scale, gravity_comp, damping, friction, g, T[b - c0],
+                                   D[b - c0])  # fmt: skip
+                if inertial:  # each arm its own inertias: the parametric model's lanes
+                    step_rows_p(q, qd, c0, c1, T, D, params, h, method, W, Mw, work)
+                else:
+                    step_rows(q, qd, c0, c1, T, D, h, method, W, Mw, work)
+                for b in range(c0, c1):
+                    hit[b - c0] = stops(q[b], qd[b], wrap, q_lim) or hit[b - c0]
+        for b in range(c0, c1):
+            end_step(q, qd, b, qd_lim, wrap, q0[b - c0], qd0[b - c0], hit[b - c0], unstable, at_limit)
+            if noise_std > 0.0:
+                fill_normal(noise[b], noise_std, streams[b])
 
 
 @kernel(f"int64({_ARMS})")
@@ -123,9 +138,9 @@ def physics_random_serial(q, qd, a, tau_lim, scale, qd_lim, damping, friction, p
     not zero (the caller raises)."""
     bad = bad_actions(a)
     if bad == 0:
-        arms_random(0, q.shape[0], q, qd, a, tau_lim, scale, qd_lim, damping, friction, params, delay, pending, wrap,
-                    q_lim, dt, substeps, method, velocity, gravity_comp, inertial, unstable, at_limit, noise_std,
-                    noise, streams)  # fmt: skip
+        arms_random(0, q.shape[0], q, qd, a, tau_lim, scale, qd_lim, damping, friction, params, delay,
+                    pending, wrap, q_lim, dt, substeps, method, velocity, gravity_comp, inertial, unstable, at_limit,
+                    noise_std, noise, streams)  # fmt: skip
     return bad
 
 
@@ -138,7 +153,7 @@ def physics_random_parallel(q, qd, a, tau_lim, scale, qd_lim, damping, friction,
     if bad == 0:
         B = q.shape[0]
         for c in numba.prange((B + CHUNK - 1) // CHUNK):
-            arms_random(c * CHUNK, min(B, (c + 1) * CHUNK), q, qd, a, tau_lim, scale, qd_lim, damping, friction,
-                        params, delay, pending, wrap, q_lim, dt, substeps, method, velocity, gravity_comp, inertial,
-                        unstable, at_limit, noise_std, noise, streams)  # fmt: skip
+            arms_random(c * CHUNK, min(B, (c + 1) * CHUNK), q, qd, a, tau_lim, scale, qd_lim, damping,
+                        friction, params, delay, pending, wrap, q_lim, dt, substeps, method, velocity, gravity_comp,
+                        inertial, unstable, at_limit, noise_std, noise, streams)  # fmt: skip
     return bad

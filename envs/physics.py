@@ -33,16 +33,19 @@ import numpy as np
 from mr_gym.symbolic import compile_model, robots
 from mr_gym.symbolic.checks import check_count, check_flag
 from mr_gym.symbolic.compiler.cache import read_trusted, write_atomic
+from mr_gym.symbolic.compiler.template import MIN_LANES
 from mr_gym.symbolic.jit.threads import ThreadChoice, on_threads, thread_candidates, usable_cpus
 from mr_gym.symbolic.robots import Robot
 
 from .randomization import ArmDraws, Randomization
 from .sim import SimSpec
 
-__all__ = ["FUSED", "FUSED_RANDOM", "PARALLEL_MIN_BATCH", "UNSTABLE", "ArmPhysics", "resolve_robot"]
+__all__ = ["FUSED", "FUSED_LANES", "FUSED_RANDOM", "PARALLEL_MIN_BATCH", "UNSTABLE", "ArmPhysics", "resolve_robot"]
 
 #: the template of the fused step kernels, cached per robot beside its model
 FUSED = Path(__file__).with_name("fused.py")
+#: the companion template of a batch's physics, around the model's lane kernels (:mod:`mr_gym.envs.fused_lanes`)
+FUSED_LANES = Path(__file__).with_name("fused_lanes.py")
 #: the template of the randomized arms' step kernels
 FUSED_RANDOM = Path(__file__).with_name("fused_random.py")
 #: batches at least this large are split across the CPU's threads
@@ -175,7 +178,13 @@ class ArmPhysics:
         #: the fused kernels of this robot (:mod:`mr_gym.envs.fused`)
         self.fused = self.model.companion(FUSED)
         if self.draws is None:
-            self._physics = self.thread_choice("physics", "physics")
+            # a batch too small for the lanes, on one thread (a single env): the build without the lane code, whose
+            # model kernels are compiled when its companion (fused_lanes) is first made; the same bits
+            if self.num < MIN_LANES and self.requested_threads in (None, 1):
+                self._physics = self.thread_choice("physics", "physics_few")
+            else:
+                self.fused_lanes = self.model.companion(FUSED_LANES)
+                self._physics = self.thread_choice("physics", "physics")
         else:
             self.fused_random = self.model.companion(FUSED_RANDOM, free=self.draws.free)
             self._physics = self.thread_choice("physics", "physics_random")
@@ -227,9 +236,11 @@ class ArmPhysics:
         return self._companion_of(kernel)[f"{kernel}_serial"]
 
     def _companion_of(self, kernel: str):
-        """The companion module that holds ``kernel``'s builds: :attr:`fused`, or ``fused_random`` for a
-        ``*_random`` kernel."""
-        return self.fused_random if kernel.endswith("_random") else self.fused
+        """The companion module that holds ``kernel``'s builds: ``fused_random`` for ``physics_random``,
+        ``fused_lanes`` for ``physics``, else :attr:`fused`."""
+        if kernel == "physics_random":
+            return self.fused_random
+        return self.fused_lanes if kernel == "physics" else self.fused
 
     def _choices_file(self) -> Path:
         return self.fused.path.with_suffix(".threads.json")
@@ -254,7 +265,7 @@ class ArmPhysics:
     # the compiled kernels are not state: a copy (pickle, deepcopy, a subprocess) loads them again from the cache
     def __getstate__(self):
         d = self.__dict__.copy()
-        for k in ("fused", "fused_random", "thread_choices", "_physics"):
+        for k in ("fused", "fused_lanes", "fused_random", "thread_choices", "_physics"):
             d.pop(k, None)
         return d
 

@@ -159,6 +159,117 @@ def test_the_template_is_a_real_module_that_solves_and_integrates():
     np.testing.assert_allclose(qd, np.array([2.0, -1.0]) * (1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24), rtol=1e-12)
 
 
+def test_straight_line_substitutes_into_the_eliminated_program():
+    """``straight_line(..., subs=)`` (how ``bias_lanes`` reads ``sin q``, ``cos q`` from its work array): the program
+    it prints computes the outputs with the substitution made, and no substituted function call is left in it."""
+    import symengine as se
+
+    from mr_gym.symbolic.compiler.printer import straight_line
+
+    q1, q2, s1, c1 = se.symbols("q1 q2 s1 c1")
+    outs = [("a", se.sin(q1) * se.cos(q1) + 3 * se.sin(q1) * q2), ("b", (se.cos(q1) + q2) ** 2 - se.sin(q2))]
+    lines = straight_line(outs, {q1: "q1", q2: "q2", s1: "s1", c1: "c1"}, indent="", subs={se.sin(q1): s1,
+                          se.cos(q1): c1})  # fmt: skip
+    code = "\n".join(lines)
+    assert "sin(q1" not in code and "cos(q1" not in code and "sin(q2)" in code
+    env = {"q1": 0.3, "q2": -1.2, "s1": 0.5, "c1": 2.0, "sin": np.sin, "cos": np.cos}
+    exec(code, env)
+    assert env["a"] == pytest.approx(0.5 * 2.0 + 3 * 0.5 * -1.2)
+    assert env["b"] == pytest.approx((2.0 - 1.2) ** 2 - np.sin(-1.2))
+
+
+def _step_rows(model, q, qd, tau, damping, method, dt=0.01, W=None):
+    """``step_rows`` of the model on ``k <= LANES`` states ``(k, n)``, rows 3 to ``3 + k - 1`` of a batch of
+    ``k + 5`` (the rows around them must not move), its lane work array ``W`` (new: full of garbage); the new
+    ``(q, qd)``, ``(k, n)`` each."""
+    mod = model.kernels._module
+    n, L, k = model.n, mod.LANES, len(q)
+    rng = np.random.default_rng(k)
+    if W is None:
+        W = model.kernels["lane_work"]()
+        assert W.shape == (mod.ROWS * L,) and not W.any()
+        W[:] = rng.normal(scale=1e3, size=W.shape)  # what lanes not in use hold is never read into a state
+    Q, QD = rng.normal(size=(k + 5, n)), rng.normal(size=(k + 5, n))
+    around = Q.copy(), QD.copy()
+    Q[3 : 3 + k], QD[3 : 3 + k] = q, qd
+    T, D = rng.normal(size=(L, n)), rng.normal(size=(L, n))
+    T[:k], D[:k] = tau, damping
+    model.kernels["step_rows"](Q, QD, 3, 3 + k, T, D, dt, method, W, np.empty((n, n)), np.empty((9, n)))
+    for x, x0 in zip((Q, QD), around, strict=True):
+        np.testing.assert_array_equal(np.delete(x, np.s_[3 : 3 + k], axis=0), np.delete(x0, np.s_[3 : 3 + k], axis=0))
+    return Q[3 : 3 + k], QD[3 : 3 + k]
+
+
+@pytest.mark.parametrize("method", [0, 1], ids=["euler", "rk4"])
+def test_step_rows_is_the_scalar_integrator_arm_by_arm(robot_and_model, method):
+    """The env's physics steps a block of up to ``LANES`` arms at once (``step_rows``: at least ``MIN_LANES`` side
+    by side in lanes, the robot's straight-line ``M`` and ``h`` in one loop over the lanes, which LLVM
+    vectorizes, and the Cholesky solve lane by lane; fewer one at a time). Each arm is ``step_work``'s step of its
+    own state, torques and damping (the scalar integrator, held to pinocchio and the Modern Robotics library in
+    test_dynamics), to rounding (the two may fuse multiply-adds in different places), and exactly when stepped one
+    at a time. A state's bits depend neither on its lane nor on its neighbours (lanes permuted: the same bits
+    permuted) nor on how many lanes are in use, and a lane whose ``M + h B`` is not positive definite is NaN,
+    alone."""
+    robot, model = robot_and_model
+    n, L, least = model.n, model.kernels._module.LANES, model.kernels._module.MIN_LANES
+    assert 1 < least < L
+    rng = np.random.default_rng(3)
+    q, qd = rng.uniform(-np.pi, np.pi, (L, n)), rng.uniform(-2, 2, (L, n))
+    tau = rng.uniform(-1, 1, (L, n)) * robot.tau_limits
+    damping = rng.uniform(0, 2, (L, n))
+    Q, QD = _step_rows(model, q, qd, tau, damping, method)
+    alone = q.copy(), qd.copy()
+    for i in range(L):
+        model.kernels["step_work"](alone[0][i], alone[1][i], tau[i], damping[i], 0.01, 1, method, np.empty((n, n)),
+                                   np.empty((9, n)))  # fmt: skip
+    np.testing.assert_allclose(Q, alone[0], rtol=1e-11, atol=1e-12)
+    np.testing.assert_allclose(QD, alone[1], rtol=1e-11, atol=1e-11)
+    order = rng.permutation(L)
+    Qp, QDp = _step_rows(model, q[order], qd[order], tau[order], damping[order], method)
+    np.testing.assert_array_equal(Qp, Q[order])
+    np.testing.assert_array_equal(QDp, QD[order])
+    same = _step_rows(model, *(np.repeat(x[5:6], L, axis=0) for x in (q, qd, tau, damping)), method)
+    np.testing.assert_array_equal(same[0], np.repeat(Q[5:6], L, axis=0))
+    for k in (least, L - 1):  # a part block: its lanes as in the full one
+        part = _step_rows(model, q[:k], qd[:k], tau[:k], damping[:k], method)
+        np.testing.assert_array_equal(part[0], Q[:k])
+        np.testing.assert_array_equal(part[1], QD[:k])
+    for k in (1, least - 1):  # too few for a block: one at a time, step_work's bits
+        part = _step_rows(model, q[:k], qd[:k], tau[:k], damping[:k], method)
+        np.testing.assert_array_equal(part[0], alone[0][:k])
+        np.testing.assert_array_equal(part[1], alone[1][:k])
+    keep = np.arange(L) != 2
+    poisoned = qd.copy()
+    poisoned[2, 0] = np.nan  # a state that left the numbers: its lane alone
+    cases = [(q, poisoned, damping)]
+    if method == 0:  # semi-implicit Euler factors M + h B: a negative damping makes a pivot negative
+        bad = damping.copy()
+        bad[2] = -1e9
+        cases.append((q, qd, bad))
+    W = model.kernels["lane_work"]()
+    for qc, qdc, bc in cases:
+        Qb, QDb = _step_rows(model, qc, qdc, tau, bc, method, W=W)
+        assert np.isnan(Qb[2]).all() and np.isnan(QDb[2]).all()
+        np.testing.assert_array_equal(Qb[keep], Q[keep])
+        np.testing.assert_array_equal(QDb[keep], QD[keep])
+    again = _step_rows(model, q, qd, tau, damping, method, W=W)  # after a NaN in the lane work array: no trace of it
+    np.testing.assert_array_equal(again[0], Q)
+
+
+def test_the_template_steps_its_unit_model_in_lanes():
+    """The template's own ``step_rows`` on its stand-in (``M = I``, ``h = 0``): semi-implicit Euler integrates
+    ``qdd = tau - b qd`` with the damping implicit, lane by lane, as ``step_1`` does."""
+    from mr_gym.symbolic.compiler import template as t
+
+    L, rng = t.LANES, np.random.default_rng(0)
+    q, qd, tau, b = rng.normal(size=(L, 2)), rng.normal(size=(L, 2)), rng.normal(size=(L, 2)), rng.uniform(0, 3, (L, 2))
+    Q, QD = q.copy(), qd.copy()
+    t.step_rows(Q, QD, 0, L, tau, b, 0.1, 0, t.lane_work(), np.empty((2, 2)), np.empty((9, 2)))
+    want_qd = (qd + 0.1 * tau) / (1 + 0.1 * b)
+    np.testing.assert_allclose(QD, want_qd, rtol=1e-12)
+    np.testing.assert_allclose(Q, q + 0.1 * want_qd, rtol=1e-12)
+
+
 def test_generated_modules_are_the_template_around_the_robots_kernels():
     from mr_gym.symbolic.compiler import TEMPLATE_PATH, generate_source
 
@@ -166,7 +277,7 @@ def test_generated_modules_are_the_template_around_the_robots_kernels():
     template = TEMPLATE_PATH.read_text()
     assert "N = 2\n" in src and "Stand-in" not in src  # the stand-in bias_1 is replaced by the robot's
     assert template.split("# -- end of stand-ins --\n")[1] in src  # forward dynamics and integrators, verbatim
-    for name in ("fk_1", "mass_matrix_b", "inverse_dynamics_b", "bias_1"):
+    for name in ("fk_1", "mass_matrix_b", "inverse_dynamics_b", "bias_1", "bias_lanes", "solve_fd_lanes", "step_rows"):
         assert f"def {name}(" in src
     assert "christoffel" not in src  # the largest kernel is a module of its own, made when first asked for
     extra = generate_source(robots.planar_2r(point_mass=True), part="christoffel")
@@ -185,7 +296,8 @@ def test_kernels_are_a_documented_attribute(ur5_model):
         k["nope"]
 
 
-# A child process: a native vector env of 128 planar 2R arms (the parallel builds too) stepped 20 times.
+# A child process: a native vector env of 128 planar 2R arms (the parallel builds too) stepped 20 times, and a
+# single env (physics_few_serial) 20 times.
 VECTOR_CHILD = """
 import gymnasium as gym, numpy as np, sys
 v = gym.make_vec("mr_gym:mr/Reach2R-v0", num_envs=128, threads=None)
@@ -197,12 +309,17 @@ for k in sorted(p.thread_choices["physics"].builds):  # every build of every fus
                                           p.q_limits, p.dt, 1, 0, False, False, p.unstable, p.at_limit)
 for _ in range(20):
     obs = v.step(a)[0]
-sys.stdout.write(obs.tobytes().hex())
+one = gym.make("mr_gym:mr/Reach2R-v0")  # a single env: its own physics build, without the lane code
+one.reset(seed=0)
+for _ in range(20):
+    obs1 = one.step(a[0])[0]
+sys.stdout.write(obs.tobytes().hex() + obs1.tobytes().hex())
 """
 
 
 def test_a_warm_process_loads_the_fused_env_kernels_instead_of_compiling(tmp_path):
-    """The envs' fused step (:mod:`mr_gym.envs.fused`, serial and parallel builds) is generated beside the model
+    """The envs' fused step (:mod:`mr_gym.envs.fused` and :mod:`mr_gym.envs.fused_lanes`, serial and parallel
+    builds) is generated beside the model
     and cached by numba: a fresh process with a warm cache compiles nothing and computes the same numbers."""
     env = dict(os.environ, MR_GYM_CACHE=str(tmp_path))
     runs = [
@@ -217,7 +334,8 @@ def test_a_warm_process_loads_the_fused_env_kernels_instead_of_compiling(tmp_pat
     assert "writing" not in warm.stderr and "numba compiled" not in warm.stderr, warm.stderr
     assert "NumbaWarning" not in cold.stderr  # every kernel could be cached
     assert cold.stdout == warm.stdout
-    assert len(list(tmp_path.glob("mr_model_planar_2r*_fused_*.py"))) == 1
+    assert len(list(tmp_path.glob("mr_model_planar_2r*_fused_[0-9a-f]*.py"))) == 1
+    assert len(list(tmp_path.glob("mr_model_planar_2r*_fused_lanes_*.py"))) == 1  # the batch physics (fused_lanes)
 
 
 def test_eight_processes_at_once_leave_no_kernel_counted_as_damaged(tmp_path):

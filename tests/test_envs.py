@@ -115,6 +115,38 @@ def test_vector_env_equals_single_envs(env_id, mode):
     assert finals == (3 if mode is AutoresetMode.SAME_STEP else 0)  # every sub-env truncated at steps 12, 24, 36
 
 
+@pytest.mark.parametrize("env_id", ["mr/ReachUR5-v0", "mr/PendubotSwingUp-v0", "mr/PoseReachPanda-v0"])
+def test_an_arm_steps_bit_for_bit_alike_in_any_lane_block(env_id):
+    """The physics steps the arms a block of ``LANES`` at a time (the model's ``step_rows``, vectorized over the
+    block's arms): 20 arms are a full block and a part one of 4 lanes in use. An arm's state is the same bits in any
+    lane of either block (the arms reversed: each moves to another lane, most to the other block), step after step
+    (a chaotic swing-up too), and what single envs compute (one arm, stepped alone) to rounding."""
+    from mr_gym.symbolic.compiler.template import LANES
+
+    n = LANES + 4
+    envs = [gym.make_vec(env_id, num_envs=n) for _ in range(2)]
+    singles = [gym.make(env_id).unwrapped for _ in range(n)]
+    envs[0].reset(seed=0)
+    envs[1].reset(seed=0)
+    p, rev = (e.unwrapped.task.physics for e in envs)
+    rev.q[:], rev.qd[:] = p.q[::-1], p.qd[::-1]
+    for i, e in enumerate(singles):
+        e.reset(seed=0)
+        e.task.physics.q[0], e.task.physics.qd[0] = p.q[i], p.qd[i]
+    rng = np.random.default_rng(1)
+    for _ in range(40):
+        act = rng.uniform(-1, 1, (n, envs[0].single_action_space.shape[0])).astype(np.float32)
+        p.advance(act)
+        rev.advance(act[::-1])
+        for i, e in enumerate(singles):
+            e.task.physics.advance(act[i])
+    assert not p.unstable.any()
+    np.testing.assert_array_equal(rev.q, p.q[::-1])
+    np.testing.assert_array_equal(rev.qd, p.qd[::-1])
+    np.testing.assert_allclose(np.array([e.task.physics.q[0] for e in singles]), p.q, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(np.array([e.task.physics.qd[0] for e in singles]), p.qd, rtol=1e-9, atol=1e-8)
+
+
 def _staggered_rollout(env, steps=24):
     """A seeded rollout of a 32-arm vector env in which a few arms at a time restart: 3 by ``reset_mask`` at steps
     4, 9 and 14, each then truncated (10-step episodes) a few at a time, in the env's autoreset mode."""

@@ -201,6 +201,44 @@ def test_step_with_parameters_is_the_step_of_a_robot_with_those_inertias(ur5_mod
     close((q, qd), baked.step(Q[0], QD[0], TAU[0], 0.01), 1e-9)
 
 
+@pytest.mark.parametrize("method", [0, 1], ids=["euler", "rk4"])
+def test_step_rows_p_steps_each_arm_with_its_own_parameters_side_by_side(robot_model, method):
+    """``step_rows_p`` (a randomized env's arms with their own inertias, a block of up to ``LANES`` side by side in
+    the parametric module's lanes) is ``step_work_p`` of each arm with its own parameters, to rounding, and exactly
+    for a block too small for the lanes; an arm's bits do not depend on its lane (the block reversed)."""
+    r, m = robot_model
+    n, pk = r.n, m.parametric_kernels
+    L, least = pk._module.LANES, pk._module.MIN_LANES
+    perturbed = list(perturbations(r).values())
+    P = np.array([perturbed[i % len(perturbed)] for i in range(L)])
+    P *= np.random.default_rng(2).uniform(0.9, 1.1, (L, 1))  # every arm its own
+    Q, QD, TAU = states(n, L, seed=3)
+    TAU *= np.asarray(r.tau_limits) * 0.3
+    B = np.random.default_rng(4).uniform(0, 2, (L, n))
+    W = m.kernels["lane_work"]()
+
+    def rows(order, k=L):
+        q, qd = Q[order][:k].copy(), QD[order][:k].copy()
+        pk["step_rows_p"](q, qd, 0, k, TAU[order], B[order], np.ascontiguousarray(P[order]), 0.01, method, W,
+                          np.empty((n, n)), np.empty((9, n)))  # fmt: skip
+        return q, qd
+
+    q, qd = rows(np.arange(L))
+    alone = Q.copy(), QD.copy()
+    for i in range(L):
+        pk["step_work_p"](alone[0][i], alone[1][i], TAU[i], B[i], P[i], 0.01, 1, method, np.empty((n, n)),
+                          np.empty((9, n)))  # fmt: skip
+    close(q, alone[0], 1e-10)
+    close(qd, alone[1], 1e-10)
+    assert not np.allclose(qd[0], qd[1])  # the arms differ
+    back = rows(np.arange(L)[::-1])
+    np.testing.assert_array_equal(back[0], q[::-1])
+    np.testing.assert_array_equal(back[1], qd[::-1])
+    few = rows(np.arange(L), least - 1)
+    np.testing.assert_array_equal(few[0], alone[0][: least - 1])
+    np.testing.assert_array_equal(few[1], alone[1][: least - 1])
+
+
 def test_bad_parameters_are_refused_by_name(ur5_model):
     _, m = ur5_model
     p = m.parameters

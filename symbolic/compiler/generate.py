@@ -30,7 +30,7 @@ from .._backend import SYMENGINE
 from ..dynamics import SymEngineFace, inverse_dynamics
 from ..parameters import parameter_symbols, spatial_inertia_from_parameters
 from ..robots import Robot
-from .printer import kernel_source, program_lines, straight_line, unpack
+from .printer import kernel_source, local_name, program_lines, straight_line, unpack
 
 __all__ = [
     "CHAIN_PARTS",
@@ -129,6 +129,36 @@ def _bias_source(p, M, h, unpacked, names) -> str:
     )
 
 
+def _bias_lanes_source(q, qd, M, h, params=None) -> str:
+    """The kernel ``bias_lanes(W)``: :func:`_bias_source`'s ``M`` and ``h`` of the template's ``LANES`` states at
+    once, one loop over the lanes (its trip count a constant) around the same straight-line program, each ``sin q_i``
+    and ``cos q_i`` read from the work array (the template's ``solve_fd_lanes`` computes them before the loop): with
+    no call left inside it, LLVM vectorizes the loop. It reads the rows ``ROW_X`` on (``sin q``, ``cos q``, ``q``,
+    ``qd``; n each) and writes the rows ``ROW_Y`` on (``M``'s lower triangle row by row, then ``h``); row ``r``'s
+    lane ``l`` is ``W[r * LANES + l]``. ``params`` (a parametric module's): ``{symbol: k}``, the inertial parameters
+    it reads, parameter ``k`` of each lane from the row ``ROW_P + k``."""
+    n = len(h)
+    trig = {}
+    rows = {}
+    for i, (a, ad) in enumerate(zip(q, qd, strict=True)):
+        s_i, c_i = se.Symbol(f"sin_{a}"), se.Symbol(f"cos_{a}")
+        trig[se.sin(a)], trig[se.cos(a)] = s_i, c_i
+        rows.update({s_i: ("ROW_X", i), c_i: ("ROW_X", n + i), a: ("ROW_X", 2 * n + i), ad: ("ROW_X", 3 * n + i)})
+    rows.update({p: ("ROW_P", k) for p, k in (params or {}).items()})
+    names = {s: local_name(s) for s in rows}  # each read once into a local, as unpack does
+    unpacked = [f"        {names[s]} = W[({base} + {r}) * LANES + l]" for s, (base, r) in rows.items()]
+    tri = [(i, j) for i in range(n) for j in range(i + 1)]
+    out = [(f"W[(ROW_Y + {k}) * LANES + l]", se.sympify(M[i][j])) for k, (i, j) in enumerate(tri)]
+    out += [(f"W[(ROW_Y + {len(tri) + i}) * LANES + l]", se.sympify(h[i])) for i in range(n)]
+    body = straight_line(out, names, indent="        ", subs=trig)
+    used = {name for line in body for name in re.findall(r"\b\w+\b", line)}
+    return (
+        "\n@helper\ndef bias_lanes(W):\n    for l in range(LANES):\n"
+        + "\n".join([u for u in unpacked if u.split()[0] in used] + body)
+        + "\n\n"
+    )
+
+
 def generate_source(robot: Robot, progress=None, part: str = "core", free=None, core_module=None) -> str:
     """The Python source of one part (:data:`PARTS`) of the compiled model of ``robot``; ``progress(name)`` is
     called after each kernel. ``free`` (the parametric part only): which of the ``10 n`` inertial parameters its
@@ -216,6 +246,7 @@ def generate_source(robot: Robot, progress=None, part: str = "core", free=None, 
     emit("velocity_forces", ["q", "qd"], 1, [(f"out[{i}]", c[i]) for i in range(n)], q_un + qd_un, states)
     emit("bias_forces", ["q", "qd"], 1, [(f"out[{i}]", h[i]) for i in range(n)], q_un + qd_un, states)
     parts.append(_bias_source(None, M, h, q_un + qd_un, states))
+    parts.append(_bias_lanes_source(list(s.q), list(s.qd), M, h))
     if progress is not None:
         progress("forward dynamics")
     parts.append(tail)
@@ -302,7 +333,8 @@ def _regressor(robot, s):
 
 def _parametric_kernels(robot, s, emit, q, qd, qdd, free) -> str:
     """Emit the parametric kernels of ``robot``'s chain (``<quantity>_p_1`` and ``_p_b``: ``params`` after the
-    state, before ``out``) that read the parameters ``free``; return the source of its ``bias_1``."""
+    state, before ``out``) that read the parameters ``free``; return the source of its ``bias_1`` and its
+    ``bias_lanes``."""
     n = robot.n
     (q_un, qn), (qd_un, qdn), (qdd_un, qddn) = q, qd, qdd
     pi, G, rnea = _parametric_rnea(robot, s, free)
@@ -331,7 +363,10 @@ def _parametric_kernels(robot, s, emit, q, qd, qdd, free) -> str:
         m_com = T[:3, :] * se.Matrix([*pi[10 * i + 1 : 10 * i + 4], pi[10 * i]])
         U = U - (g * m_com)[0, 0]
     emit("potential_energy_p", ["q", "params"], 1, [("out[0]", U)], q_un + p_un, {**qn, **pn})
-    return _bias_source("params", M, h, q_un + qd_un + p_un, states)
+    read = {p: k for k, p in enumerate(parameter_symbols(n, "symengine")) if p in pn}
+    return _bias_source("params", M, h, q_un + qd_un + p_un, states) + _bias_lanes_source(
+        list(s.q), list(s.qd), M, h, read
+    )
 
 
 _COMPANION = re.compile(r"^# -- model kernels: (?P<names>[\w, ]+) --\n.*?^# -- end of model kernels --\n", re.S | re.M)

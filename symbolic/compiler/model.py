@@ -222,7 +222,8 @@ class KernelSet:
     ``velocity_forces_p_1``, ``bias_forces_p_1``, ``potential_energy_p_1``, ``forward_dynamics_p_1``,
     ``step_p_1``, ``step_p_b``) and take ``params`` after the state (a batch kernel: ``(B, 10 n)`` or
     ``(1, 10 n)``); they return ``False``, computing nothing, where ``params`` is not all finite, else ``True``.
-    ``step_work_p(q, qd, tau, b, params, dt, substeps, method, Mw, k)`` (for other kernels: no check);
+    ``step_work_p(q, qd, tau, b, params, dt, substeps, method, Mw, k)`` and ``step_rows_p`` (a block of a batch side
+    by side, as the baked ``step_rows``; both for other kernels: no check);
     ``bias_1(q, qd, M, hw, params)``. The regressor's module (keyed as the parametric one) has ``regressor_1`` /
     ``regressor_b`` (``Y(q, qd, qdd)``, no parameters).
     """

@@ -65,10 +65,16 @@ def _finite(x: float, e) -> str:
     return repr(x)
 
 
-def straight_line(outputs, names, indent="    ") -> list[str]:
-    """Lines assigning ``target = expr`` for each ``(target, expr)`` of ``outputs``, after common-subexpression elimination."""
+def straight_line(outputs, names, indent="    ", subs=None) -> list[str]:
+    """Lines assigning ``target = expr`` for each ``(target, expr)`` of ``outputs``, after common-subexpression
+    elimination; ``subs`` (a dict) is substituted into the eliminated program's small expressions, not into the
+    outputs themselves (symengine rebuilds a substituted expression term by term, which can take the eliminator
+    hundreds of times as long on the result)."""
     targets = [t for t, _ in outputs]
     reps, reduced = se.cse([e for _, e in outputs])
+    if subs:
+        reps = [(sym, val.subs(subs)) for sym, val in reps]
+        reduced = [e.subs(subs) for e in reduced]
     names = dict(names)
     pr = Printer(names)
     lines = []

@@ -19,7 +19,19 @@ import numpy as np
 
 # isort: split
 # -- template --
-from mr_gym.symbolic.compiler.template import N, helper, integrate, kernel, solve_fd  # the unit model: M = I, h = 0
+from mr_gym.symbolic.compiler.template import (  # the unit model: M = I, h = 0
+    LANES,
+    MIN_LANES,
+    ROW_P,
+    N,
+    helper,
+    integrate,
+    integrate_lanes,
+    kernel,
+    lanes_in,
+    lanes_out,
+    solve_fd,
+)
 
 # -- end of template --
 
@@ -65,6 +77,27 @@ def step_work_p(q, qd, tau, b, params, dt, substeps, method, Mw, k):
     work arrays ``Mw`` (N, N) and ``k`` (9, N)) of the chain with the inertial parameters ``params`` (unchecked:
     the caller's, drawn once per episode)."""
     integrate(q, qd, tau, b, dt, substeps, method, Mw, k, params)
+
+
+@kernel(
+    "void(float64[:, ::1], float64[:, ::1], int64, int64, float64[:, ::1], float64[:, ::1], float64[:, ::1], float64, "
+    "int64, float64[::1], float64[:, ::1], float64[:, ::1])"
+)
+def step_rows_p(q, qd, r0, r1, tau, b, params, dt, method, W, Mw, k):
+    """The baked model's ``step_rows`` of the chain with each state's own inertial parameters ``params[r]`` ((B, 10
+    N), unchecked: the caller's, drawn once per episode): the states ``r0`` to ``r1 - 1`` of a batch, one step ``dt``
+    each, side by side in the lanes of ``W`` (the baked model's ``lane_work``: the parameters in its rows ``ROW_P``
+    on) if they are at least ``MIN_LANES``, else one at a time through ``integrate``."""
+    if r1 - r0 < MIN_LANES:
+        for r in range(r0, r1):
+            integrate(q[r], qd[r], tau[r - r0], b[r - r0], dt, 1, method, Mw, k, params[r])
+        return
+    lanes_in(q, qd, r0, r1, tau, b, W)
+    for r in range(r0, r1):
+        for i in range(10 * N):
+            W[(ROW_P + i) * LANES + r - r0] = params[r, i]
+    integrate_lanes(W, dt, method)
+    lanes_out(q, qd, r0, r1, W)
 
 
 @kernel("boolean(float64[::1], float64[::1], float64[::1], float64[::1], float64[::1], float64, int64, int64)")
