@@ -210,11 +210,14 @@ CHUNK = 4 * LANES
 
 
 @njit(cache=True, nogil=True)
-def joint_fields(q, qd, b, qd_lim, off, obs):
-    """Arm ``b``'s joint observation fields ``cos q, sin q, qd / qd_lim`` at the offsets ``off[0:3]``."""
+def joint_fields(q, qd, b, qd_lim, off, obs, sc):
+    """Arm ``b``'s joint observation fields ``cos q, sin q, qd / qd_lim`` at the offsets ``off[0:3]``; ``sin q`` and
+    ``cos q`` into ``sc`` (2, n) too, for the caller's kinematics."""
     for j in range(q.shape[1]):
-        obs[b, off[0] + j] = math.cos(q[b, j])
-        obs[b, off[1] + j] = math.sin(q[b, j])
+        s, c = math.sin(q[b, j]), math.cos(q[b, j])
+        sc[0, j], sc[1, j] = s, c
+        obs[b, off[0] + j] = c
+        obs[b, off[1] + j] = s
         obs[b, off[2] + j] = qd[b, j] / qd_lim[j]
 
 
@@ -224,10 +227,11 @@ def reach_arms(lo, hi, q, qd, a, target, qd_lim, weight, ctrl_cost, threshold, d
     target - tip`` at the offsets ``off``, and ``out[b] = (reward, distance, reward_dist, reward_ctrl, success)``
     (a range a call: a call an arm would cost more than the arm)."""
     n = q.shape[1]
+    sc = np.empty((2, n))
     T = np.empty((4, 4))
     for b in range(lo, hi):
         fk_1(q[b], T)
-        joint_fields(q, qd, b, qd_lim, off, obs)
+        joint_fields(q, qd, b, qd_lim, off, obs, sc)
         d2 = 0.0
         for i in range(dims.shape[0]):
             p = T[dims[i], 3]
@@ -280,13 +284,14 @@ def pose_reach_arms(lo, hi, q, qd, a, target, target_R, qd_lim, weights, thresho
     ctrl_cost)``; the ``tanh`` term rewards the last centimetres, where the linear terms barely change), success
     within both ``thresholds = (metres, radians)``."""
     n = q.shape[1]
+    sc = np.empty((2, n))
     T = np.empty((4, 4))
     E = np.zeros((4, 4))
     E[3, 3] = 1.0
     V = np.empty(6)
     for b in range(lo, hi):
         fk_1(q[b], T)
-        joint_fields(q, qd, b, qd_lim, off, obs)
+        joint_fields(q, qd, b, qd_lim, off, obs, sc)
         d2 = 0.0
         for i in range(3):
             e = target[b, i] - T[i, 3]
@@ -354,10 +359,11 @@ def swing_up_arms(lo, hi, q, qd, a, up, held, step_dt, qd_lim, weights, off, obs
     [upright] - ctrl_cost |a|^2`` with ``h = tip_y / length`` in [-1, 1] and ``weights = (bonus, ctrl_cost, tol,
     hold_seconds, length)``, success once upright for ``hold_seconds``."""
     n = q.shape[1]
+    sc = np.empty((2, n))
     T = np.empty((4, 4))
     for b in range(lo, hi):
         fk_1(q[b], T)
-        joint_fields(q, qd, b, qd_lim, off, obs)
+        joint_fields(q, qd, b, qd_lim, off, obs, sc)
         err = 0.0
         a2 = 0.0
         for j in range(n):
@@ -413,9 +419,10 @@ def reach_around_arms(lo, hi, q, qd, a, target, S, home, spheres, qd_lim, weight
     k = dims.shape[0]
     pts = np.empty((n + 2, 3))
     clear = np.empty(n)
+    sc = np.empty((2, n))
     for b in range(lo, hi):
-        skeleton_into(S, home, q[b], pts)
-        joint_fields(q, qd, b, qd_lim, off, obs)
+        joint_fields(q, qd, b, qd_lim, off, obs, sc)
+        skeleton_into(S, home, q[b], pts, sc)
         d2 = 0.0
         for i in range(k):
             p = pts[n + 1, dims[i]]

@@ -12,7 +12,7 @@ import numpy as np
 from numba import njit
 
 from mr_gym.symbolic.jit.angles import wrap_angle
-from mr_gym.symbolic.jit.lie import exp6_parts
+from mr_gym.symbolic.jit.lie import exp6_parts, joint_exp_parts
 from mr_gym.symbolic.jit.pcg64 import pcg64_double, pcg64_seed
 
 __all__ = [
@@ -220,13 +220,14 @@ def pose_goal_rewards(a, d, w_pos, w_rot, pos_threshold, rot_threshold, sparse, 
 
 
 @njit(cache=True, nogil=True)
-def skeleton_into(S, home, q, pts):
+def skeleton_into(S, home, q, pts, sc=None):
     """The arm's skeleton at ``q``: ``pts`` (n + 2, 3) holds the base (the origin), each joint's axis point, then the
     tool's origin. ``home`` (n + 1, 3) holds those points at ``q = 0`` (:func:`mr_gym.envs.skeleton.home_points`): a
     point on joint ``i``'s axis moves with ``e^[S_1]q_1 ... e^[S_(i-1)]q_(i-1)`` (joint ``i`` turns about it; the
     product of exponentials, ch 4 eq 4.14), the tool's with all ``n``. So the segment from point ``i + 1`` to point
     ``i + 2`` is fixed in link ``i + 1``: the axis of the capsule that models it. The product ``(R, p)`` is kept in
-    scalars (:func:`~mr_gym.symbolic.jit.lie.exp6_parts`): twice as fast as a product of 4x4 arrays."""
+    scalars (:func:`~mr_gym.symbolic.jit.lie.exp6_parts`): twice as fast as a product of 4x4 arrays. ``sc`` (2, n):
+    ``sin q``, ``cos q`` if the caller has them (:func:`~mr_gym.symbolic.jit.lie.joint_exp_parts`)."""
     n = S.shape[1]
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
     p0, p1, p2 = 0.0, 0.0, 0.0
@@ -238,7 +239,10 @@ def skeleton_into(S, home, q, pts):
         pts[j + 1, 2] = r20 * h0 + r21 * h1 + r22 * h2 + p2
         if j == n:
             break
-        e00, e01, e02, e10, e11, e12, e20, e21, e22, f0, f1, f2 = exp6_parts(S, j, q[j])
+        if sc is None:
+            e00, e01, e02, e10, e11, e12, e20, e21, e22, f0, f1, f2 = exp6_parts(S, j, q[j])
+        else:  # the joint's sin and cos given
+            e00, e01, e02, e10, e11, e12, e20, e21, e22, f0, f1, f2 = joint_exp_parts(S, j, q[j], sc[0, j], sc[1, j])
         p0, p1, p2 = (r00 * f0 + r01 * f1 + r02 * f2 + p0, r10 * f0 + r11 * f1 + r12 * f2 + p1,
                       r20 * f0 + r21 * f1 + r22 * f2 + p2)  # fmt: skip
         r00, r01, r02 = (r00 * e00 + r01 * e10 + r02 * e20, r00 * e01 + r01 * e11 + r02 * e21,

@@ -202,9 +202,9 @@ screw_axes = st.one_of(
 
 @given(screw_axes, st.floats(-4, 4))
 def test_compiled_exp6_is_the_library_exponential(Sv, theta):
-    """The compiled kernels' ``e^{[S] theta}`` (:func:`exp6_parts`, :func:`exp6_into`: Proposition 3.25) against
-    the library's MatrixExp6, on revolute, prismatic and pitched screws."""
-    from mr_gym.symbolic.jit.lie import exp6_into, exp6_parts
+    """The compiled kernels' ``e^{[S] theta}`` (:func:`exp6_parts`, :func:`exp6_into`, :func:`joint_exp_parts`:
+    Proposition 3.25) against the library's MatrixExp6, on revolute, prismatic and pitched screws."""
+    from mr_gym.symbolic.jit.lie import exp6_into, exp6_parts, joint_exp_parts
 
     assume(not 0 < np.linalg.norm(Sv[:3] * theta) < 1e-5)  # the library treats those as no rotation at all
     want = mr.MatrixExp6(mr.VecTose3(Sv * theta))
@@ -215,6 +215,10 @@ def test_compiled_exp6_is_the_library_exponential(Sv, theta):
     e = np.array(exp6_parts(Scol, 1, theta))
     np.testing.assert_allclose(e[:9].reshape(3, 3), want[:3, :3], atol=1e-9)
     np.testing.assert_allclose(e[9:], want[:3, 3], atol=1e-9)
+    # joint_exp_parts: the same from a joint's sin and cos (a pitched screw of no unit w: exp6_parts itself)
+    j = np.array(joint_exp_parts(Scol, 1, theta, np.sin(theta), np.cos(theta)))
+    np.testing.assert_allclose(j[:9].reshape(3, 3), want[:3, :3], atol=1e-9)
+    np.testing.assert_allclose(j[9:], want[:3, 3], atol=1e-9)
 
 
 def test_linear_ode_solution_is_the_matrix_exponential():

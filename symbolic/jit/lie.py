@@ -18,9 +18,11 @@ __all__ = [
     "defects_one",
     "exp6_into",
     "exp6_parts",
+    "joint_exp_parts",
     "log6_into",
     "mul4",
     "poe_fk_jacobian",
+    "screw_exp_parts",
     "transform_defects",
 ]
 
@@ -38,9 +40,26 @@ def exp6_parts(S, j, t):
     if th < 1e-100:  # a prismatic joint (or no motion): a translation
         return 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, v0, v1, v2
     inv = 1.0 / th
-    w0, w1, w2 = w0 * inv, w1 * inv, w2 * inv
-    v0, v1, v2 = v0 * inv, v1 * inv, v2 * inv
-    s, c = math.sin(th), math.cos(th)
+    return screw_exp_parts(w0 * inv, w1 * inv, w2 * inv, v0 * inv, v1 * inv, v2 * inv, th, math.sin(th), math.cos(th))
+
+
+@njit(cache=True, nogil=True)
+def joint_exp_parts(S, j, t, s, c):
+    """:func:`exp6_parts` of a joint's screw, its ``sin t`` and ``cos t`` given (a caller that has them already
+    computes no more): a revolute joint's unit ``w`` turns by ``th = t`` (Proposition 3.25 as written, no
+    normalisation), a prismatic joint's (``w = 0``) moves by ``v t``; any other screw goes to :func:`exp6_parts`."""
+    ww = S[0, j] * S[0, j] + S[1, j] * S[1, j] + S[2, j] * S[2, j]
+    if ww == 0.0:
+        return 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, S[3, j] * t, S[4, j] * t, S[5, j] * t
+    if abs(ww - 1.0) > 1e-12:
+        return exp6_parts(S, j, t)
+    return screw_exp_parts(S[0, j], S[1, j], S[2, j], S[3, j], S[4, j], S[5, j], t, s, c)
+
+
+@njit(cache=True, nogil=True)
+def screw_exp_parts(w0, w1, w2, v0, v1, v2, th, s, c):
+    """Proposition 3.25's ``e^{[S] th}`` of a unit screw ``S = (w, v)`` (``|w| = 1``), ``s = sin th``, ``c = cos
+    th``, as :func:`exp6_parts`' twelve numbers."""
     k, m = 1.0 - c, th - s
     x01, x02, x12 = k * w0 * w1, k * w0 * w2, k * w1 * w2
     wv = w0 * v0 + w1 * v1 + w2 * v2
