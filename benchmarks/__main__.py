@@ -4,8 +4,8 @@ from the same numbers (:mod:`benchmarks.results`).
     python -m benchmarks [--ik-targets 1000] [--training RUN ...] [--no-docs]
     python -m benchmarks --only parametric randomization derivatives tasks envs scaling
 
-``--only`` runs the named benchmarks alone and rewrites their blocks and their rows of the targets table, the rest
-of ``RESULTS.md`` kept (a machine without the trained runs the robustness and training rows read, say).
+``--only`` runs the named benchmarks alone and rewrites their blocks and their rows of the targets table (``envs``:
+the headline's env row too), the rest of ``RESULTS.md`` kept (a machine without the trained runs the robustness and training rows read, say).
 """
 
 from __future__ import annotations
@@ -69,14 +69,19 @@ def only(names, docs: bool = True):
     hold them) and their rows of the targets block."""
     path = HERE / "RESULTS.md"
     text = path.read_text()
-    blocks, rows = {}, []
+    blocks, rows, numbers_of = {}, [], {}
     for name in names:
         run, targets_of = ONLY[name]
         body, numbers = run()
         blocks[name] = results.block(name, body)
         rows += targets_of(numbers)
+        numbers_of[name] = numbers
     current = re.search(r"<!-- results:targets -->\n(.*?)<!-- /results -->", text, re.S)
     blocks["targets"] = results.block("targets", results.merge_targets(current[1], rows))
+    if "envs" in numbers_of:  # the headline's env row is envs_speed's number too
+        head = re.search(r"<!-- results:headline -->\n(.*?)<!-- /results -->", text, re.S)
+        row = results.headline_env_row(numbers_of["envs"])
+        blocks["headline"] = results.block("headline", results.with_headline_row(head[1], row))
     for name, new in blocks.items():
         pattern = re.compile(rf"<!-- results:{name} -->\n.*?<!-- /results -->", re.S)
         if not pattern.search(text):

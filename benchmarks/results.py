@@ -249,8 +249,7 @@ def headline(dyn: dict, env: dict, iks: dict, training: list[dict] | None = None
     rows = [
         ["UR5 forward dynamics, one state", f"{fd['pinocchio_us'] / fd['ours_us']:.1f}x as fast as pinocchio's `aba` "
          f"({fd['ours_us']:.2f} µs vs {fd['pinocchio_us']:.2f} µs)", "`python -m benchmarks.dynamics`"],
-        ["`mr/Reach2R-v0`, 1024 arms in one native vector env", f"{env['mr/Reach2R-v0 x1024']:.0f}x the steps per "
-         "second of MuJoCo's Reacher-v5", "`python -m benchmarks.envs_speed`"],
+        headline_env_row(env),
     ]  # fmt: skip
     if training:
         r90 = training_results.reached(training)
@@ -263,6 +262,19 @@ def headline(dyn: dict, env: dict, iks: dict, training: list[dict] | None = None
         rows.append(["UR5 inverse kinematics, random targets and guesses", f"{100 * ur5['solved']:.1f} % solved "
                      f"within 1e-7, median {ur5['median_us']:.0f} µs a solve", "`python -m benchmarks.ik`"])  # fmt: skip
     return table(["result", "this run", "command"], rows)
+
+
+def headline_env_row(env: dict) -> list[str]:
+    """The headline's row of 1024 ``mr/Reach2R-v0`` arms beside Reacher-v5 (:mod:`benchmarks.envs_speed`)."""
+    return ["`mr/Reach2R-v0`, 1024 arms in one native vector env", f"{env['mr/Reach2R-v0 x1024']:.0f}x the steps per "
+            "second of MuJoCo's Reacher-v5", "`python -m benchmarks.envs_speed`"]  # fmt: skip
+
+
+def with_headline_row(headline_text: str, row: list[str]) -> str:
+    """The headline block's table ``headline_text`` with the row of the same first cell as ``row`` replaced by it."""
+    line = table(["result", "this run", "command"], [row]).splitlines()[-1]
+    first = "| " + row[0] + " |"
+    return "\n".join(line if old.startswith(first) else old for old in headline_text.splitlines())
 
 
 def markdown_files(root: Path = ROOT) -> list[Path]:
