@@ -136,7 +136,8 @@ def end_step(q, qd, b, qd_lim, wrap, q0, qd0, hit, unstable, at_limit):
 @njit(cache=True, nogil=True, inline="always")
 def arms(step, gravity, work, lo, hi, q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim, dt, substeps, method,
          velocity, gravity_comp, unstable, at_limit):  # fmt: skip
-    """Arms ``lo`` to ``hi - 1`` of the batch, one control step each (see :func:`physics_serial`), a block of up to
+    """Arms ``lo`` to ``hi - 1`` of the batch, one control step each (see
+    :func:`mr_gym.envs.fused_lanes.physics_serial`), a block of up to
     ``LANES`` arms at a time through ``step``: the model's ``step_rows`` (side by side, vectorized over the arms, in
     a block of at least its ``MIN_LANES``) or ``step_each`` (one at a time); ``gravity`` is its ``gravity_forces_1``,
     ``work`` its ``lane_work``. A block starts at a multiple of ``LANES``, so the serial and the parallel builds make
@@ -197,7 +198,7 @@ def physics_few_serial(q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim, dt, subs
     """One control step of every arm of a batch of fewer arms than the model's ``MIN_LANES`` (a single env's), in
     place: :func:`mr_gym.envs.fused_lanes.physics_serial` (see there) with each arm stepped alone (the model's
     ``step_each``, which its ``step_rows`` calls for so few: the same arithmetic, the same bits), and none of the
-    lane code compiled, so that a single env's first build is as short as it was before the lanes."""
+    lane code compiled, so that a single env's first build does not wait for it."""
     bad = bad_actions(a)
     if bad == 0:
         arms(step_each, gravity_forces_1, lane_work, 0, q.shape[0], q, qd, a, tau_lim, qd_lim, damping, wrap, q_lim,
