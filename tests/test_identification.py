@@ -31,6 +31,7 @@ from mr_gym.symbolic.parameters import (
     spatial_inertia_from_parameters,
 )
 from mr_gym.symbolic.robots.interop import to_pinocchio
+from tests.conftest import joint_angles
 
 ARMS = {"ur5": robots.ur5, "panda": robots.panda, "planar_2r": robots.planar_2r, "planar_3r": robots.planar_3r}
 
@@ -84,10 +85,12 @@ def test_the_regressor_times_the_parameters_is_the_librarys_inverse_dynamics(nam
 
 
 @settings(max_examples=25, deadline=None)
-@given(st.lists(st.floats(-3, 3), min_size=18, max_size=18))
-def test_the_ur5_regressor_is_linear_in_the_parameters_everywhere(x):
+@given(joint_angles(6), st.lists(st.floats(-3, 3), min_size=12, max_size=12))
+def test_the_ur5_regressor_is_linear_in_the_parameters_everywhere(q, x):
+    """``q`` through ``joint_angles``: the library's MatrixExp6 takes an angle under 1e-6 for no rotation (its
+    NearZero), so for such a joint it is the oracle that is off, by about the angle times the torque."""
     r = robots.ur5()
-    q, qd, qdd = np.reshape(x, (3, 6))
+    qd, qdd = np.reshape(x, (2, 6))
     tau = mr.InverseDynamics(q, qd, qdd, r.gravity, np.zeros(6), r.Mlist, r.Glist, r.Slist)
     scale = max(1.0, np.abs(tau).max())  # round-off grows with the torques
     np.testing.assert_allclose(joint_torque_regressor(r, q, qd, qdd) @ inertial_parameters(r), tau, atol=1e-10 * scale)
