@@ -348,7 +348,8 @@ def matrix_exp6(se3mat):
     """The screw motion ``e^{[S]theta}`` (ch 3, Proposition 3.25).
 
     ``[[e^{[omega]theta}, (I theta + (1 - cos theta)[omega] + (theta - sin theta)[omega]^2) v], [0, 1]]``
-    for ``|omega| = 1``, and ``[[I, v theta], [0, 1]]`` for ``omega = 0``.
+    for ``|omega| = 1``, and ``[[I, v theta], [0, 1]]`` for ``omega = 0``. On numbers ``1 - cos theta`` is
+    ``2 sin^2(theta/2)`` and ``theta - sin theta`` a series below 1e-3 rad: exact to rounding at any angle.
     """
     xp = backend_of(se3mat)
     m = xp.mat(se3mat, (4, 4), "se3mat")
@@ -359,7 +360,12 @@ def matrix_exp6(se3mat):
     if xp.is_zero(xp.norm(w) if not xp.symbolic else sum(e**2 for e in w), 1e-100):
         return _homogeneous(xp, xp.eye(3), v * theta)
     W = vec_to_so3(w)
-    G = theta * xp.eye(3) + (1 - xp.cos(theta)) * W + (theta - xp.sin(theta)) * xp.mm(W, W)
+    if xp.symbolic:
+        one_minus_cos, theta_minus_sin = 1 - xp.cos(theta), theta - xp.sin(theta)
+    else:  # without cancellation at small angles, where v (over |omega|) is large: 2 sin^2(theta/2), a series
+        one_minus_cos = 2.0 * math.sin(0.5 * theta) ** 2
+        theta_minus_sin = theta**3 / 6.0 * (1.0 - theta**2 / 20.0) if theta < 1e-3 else theta - math.sin(theta)
+    G = theta * xp.eye(3) + one_minus_cos * W + theta_minus_sin * xp.mm(W, W)
     return _homogeneous(xp, _rodrigues(xp, W, theta), _tidy(xp, xp.mm(G, v)))
 
 

@@ -52,6 +52,19 @@ def test_transforms_match_library(R, p):
     np.testing.assert_allclose(S.adjoint(T), mr.Adjoint(T), atol=1e-12)
 
 
+@given(st.floats(-20, -3).map(lambda e: 10.0**e), vec3.filter(lambda w: np.linalg.norm(w) > 1e-3), vec3)
+def test_se3_exp_is_exact_at_small_angles(theta, w, v):
+    """A screw turning by a small angle: ``(1 - cos theta)`` computed as written loses every digit below about
+    1e-8 rad, and ``v`` over ``|omega|`` is large there, so the lost term is the translation's part ``theta v x
+    w / 2`` (5e-11 m of a metre at 1e-10 rad). Against SciPy's ``expm`` of ``[V]`` (Pade, to the matrix's
+    rounding), not the library, whose exp takes such angles for no rotation."""
+    from scipy.linalg import expm
+
+    V = np.r_[theta * w / np.linalg.norm(w), v]
+    want = expm(S.vec_to_se3(V))
+    np.testing.assert_allclose(S.matrix_exp6(S.vec_to_se3(V)), want, rtol=1e-12, atol=1e-15)
+
+
 @given(vec6)
 def test_se3_exp_log_match_library(V):
     np.testing.assert_allclose(S.vec_to_se3(V), mr.VecTose3(V))
@@ -69,8 +82,11 @@ def test_se3_exp_log_match_library(V):
     if not 0 < np.linalg.norm(V[:3]) < 1e-6:  # the library's exp ignores such rotations
         np.testing.assert_allclose(T, mr.MatrixExp6(mr.VecTose3(V)), atol=1e-10)
     theta = np.arccos(np.clip((np.trace(T[:3, :3]) - 1) / 2, -1, 1))
-    if theta < np.pi - 1e-3:
+    # the library's log reads the angle off the trace, whose cos rounds to 1 below about 1.5e-8 rad (a rotation
+    # read as none: the oracle off by the angle), so there it is the identity exp(log T) = T that is checked
+    if theta < np.pi - 1e-3 and not 0 < np.linalg.norm(V[:3]) < 1e-6:
         np.testing.assert_allclose(S.matrix_log6(T), mr.MatrixLog6(T), atol=1e-8)
+    np.testing.assert_allclose(S.matrix_exp6(S.matrix_log6(T)), T, atol=1e-12)
 
 
 @given(vec3, vec3.filter(lambda s: np.linalg.norm(s) > 1e-3), st.floats(-5, 5))
