@@ -37,7 +37,11 @@ def test_axis_ang3_and_matrix_exp3_match_library(w):
 def test_matrix_log3_matches_library_away_from_pi(R):
     theta = np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))
     assume(theta <= np.pi - 1e-3)  # the library is wrong there; see the pi tests below
-    np.testing.assert_allclose(S.matrix_log3(R), mr.MatrixLog3(R), atol=1e-9)
+    # and below about 1.5e-8 rad, where the trace it reads the angle from rounds to 3 (no rotation): there SciPy's
+    # rotation vector is the oracle
+    w = Rotation.from_matrix(R).as_rotvec()
+    want = mr.MatrixLog3(R) if np.linalg.norm(w) > 1e-6 else S.vec_to_so3(w)
+    np.testing.assert_allclose(S.matrix_log3(R), want, atol=1e-9)
 
 
 @given(rotations, vec3)
