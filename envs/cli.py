@@ -68,8 +68,8 @@ def parser() -> argparse.ArgumentParser:
                    help="randomize the arm each episode, e.g. payload_mass=[0,3] (docs/environments.md)")  # fmt: skip
     t.add_argument("--curriculum", action="append", default=[], metavar="FIELD=VALUE",
                    help="a torque curriculum: start=4 trains with 4 times the torque limits first, weakened to "
-                        "the env's as the policy succeeds (fields start, factor, threshold, every, episodes, back_off; "
-                        "start=1: none; docs/training.md)")  # fmt: skip
+                        "the env's as the policy succeeds (fields start, factor, threshold, every, episodes, back_off, "
+                        "stop; start=1: none; docs/training.md)")  # fmt: skip
     t.add_argument("--eval-episodes", type=int, default=100)
     t.add_argument("--curve-points", type=int, default=20, help="learning-curve evaluations during training")
     t.add_argument("--curve-episodes", type=int, default=100,

@@ -120,20 +120,22 @@ class _Model:
     replaced)."""
 
     def __init__(self, venv):
+        import torch
         from stable_baselines3.common.logger import configure
 
         self.venv, self.num_timesteps, self.logger = venv, 0, configure(None, [])
+        self.policy = torch.nn.Linear(3, 2)  # parameters a run's stop keeps and puts back
 
     def get_env(self):
         return self.venv
 
 
-def _run_callback(tmp_path, monkeypatch, successes, points=None, every=100, first=100, back_off=0):
+def _run_callback(tmp_path, monkeypatch, successes, points=None, every=100, first=100, back_off=0, stop=False):
     """The curriculum callback on a Pendubot vector env, its checks' success rates ``successes`` in turn (the
     first check at ``first`` steps); the training env's limits before and after each check."""
     rates = iter(successes)
     monkeypatch.setattr(callbacks, "evaluate", lambda *a, **k: {"success_rate": next(rates)})
-    table = {"start": 4, "factor": 0.5, "every": every, "back_off": back_off}
+    table = {"start": 4, "factor": 0.5, "every": every, "back_off": back_off, "stop": stop}
     config = RunConfig.tuned(PENDUBOT, "ar-eapo", n_envs=4, curriculum=table)
     venv = training.make_vec_env(PENDUBOT, 4, seed=0)
     cb = callbacks.curriculum_callback(config, tmp_path, TorqueCurriculum.from_dict(config.curriculum), points)
@@ -147,6 +149,7 @@ def _run_callback(tmp_path, monkeypatch, successes, points=None, every=100, firs
         model.num_timesteps = steps
         cb.on_rollout_end()
         limits.append(physics.tau_limits.copy())
+    cb.model_ = model
     return cb, np.array(limits)
 
 
@@ -168,6 +171,57 @@ def test_the_callback_backs_off_after_failed_checks_in_a_row_and_a_resume_counts
     # resumed after the last check: one failure at 2 already counted, so the next failure backs off
     _, limits = _run_callback(tmp_path, monkeypatch, [0.0], points=points, first=600, back_off=2)
     np.testing.assert_allclose(limits, nominal * np.array([[2], [4]]))
+
+
+def test_stop_ends_the_run_at_the_first_passed_check_at_the_env_limits_with_the_policy_checked(tmp_path, monkeypatch):
+    import torch
+
+    # without stop there is no check at scale 1 (above); with it a failed one goes on, a passed one ends the run
+    nominal = np.array(gym.spec(PENDUBOT).kwargs["robot_kwargs"]["tau_limits"])
+    cb, limits = _run_callback(tmp_path, monkeypatch, [1.0, 1.0, 0.5, 0.9], stop=True)
+    np.testing.assert_allclose(limits, nominal * np.array([[4], [2], [1], [1], [1]]))
+    points = json.loads((tmp_path / "curriculum.json").read_text())
+    assert [(p["scale"], p["next_scale"], p["success_rate"]) for p in points] == [
+        (4, 2, 1.0), (2, 1, 1.0), (1, 1, 0.5), (1, 1, 0.9)]  # fmt: skip
+    policy = cb.model_.policy
+    checked = {k: v.clone() for k, v in policy.state_dict().items()}
+    with torch.no_grad():  # SB3's update after the rollout whose check ended the run
+        policy.weight.add_(1.0)
+    assert cb.on_step() is False  # training stops at the next step
+    for k, v in policy.state_dict().items():
+        torch.testing.assert_close(v, checked[k], rtol=0, atol=0)
+    # a pass above the env's limits, or a failure at them, does not end it
+    cb, _ = _run_callback(tmp_path, monkeypatch, [1.0, 1.0, 0.5], stop=True)
+    assert cb.on_step() is True
+    with pytest.raises(RunError, match="curriculum stop must be true or false; got 'yes'"):
+        TorqueCurriculum(stop="yes")
+
+
+def test_stop_on_the_command_line_ends_a_real_run_early(tmp_path, monkeypatch, capsys):
+    """``--curriculum stop=true`` through ``mr-gym train``: the checks (made to pass) take the limits down to the
+    env's own and then end the run; it is complete, at fewer steps than asked, and its command says stop."""
+    from mr_gym.envs.training.curriculum import CHECK_SEEDS
+
+    real = callbacks.evaluate
+
+    def checks_pass(*a, **k):
+        r = real(*a, **k)
+        return {**r, "success_rate": 1.0} if k["seed"] >= CHECK_SEEDS else r
+
+    monkeypatch.setattr(callbacks, "evaluate", checks_pass)
+    out = tmp_path / "run"
+    cli.main(["train", "--env", PENDUBOT, "--algo", "ppo", "--timesteps", "4096", "--n-envs", "4",
+              "--hp", "n_steps=64", "--hp", "batch_size=256", "--hp", "net_arch=[16]",
+              "--curriculum", "start=2", "--curriculum", "factor=0.5", "--curriculum", "every=256",
+              "--curriculum", "episodes=2", "--curriculum", "stop=true",
+              "--out", str(out), "--eval-episodes", "2", "--curve-points", "1", "--curve-episodes", "1",
+              "--no-progress"])  # fmt: skip
+    assert "the run ends with this policy (stop)" in capsys.readouterr().out
+    points = json.loads((out / "curriculum.json").read_text())
+    assert [(p["scale"], p["next_scale"]) for p in points] == [(2, 1), (1, 1)]
+    state = json.loads((out / "state.json").read_text())
+    assert state["status"] == "complete" and state["timesteps"] < 4096
+    assert "--curriculum stop=true" in training.train_command(json.loads((out / "config.json").read_text()), out)
 
 
 def test_a_resumed_run_goes_on_from_the_scale_of_its_model(tmp_path, monkeypatch):
@@ -196,7 +250,7 @@ def test_the_command_line_keeps_the_curriculum_in_the_run(tmp_path, capsys):
     config = json.loads((out / "config.json").read_text())
     # back_off is the table's; the others are given or the defaults
     assert config["curriculum"] == {"start": 2.0, "factor": 0.9, "threshold": 0.8, "every": 512, "episodes": 2,
-                                    "back_off": 4}  # fmt: skip
+                                    "back_off": 4, "stop": False}  # fmt: skip
     points = json.loads((out / "curriculum.json").read_text())
     assert points and all(p["scale"] == 2.0 for p in points)  # an untrained policy passes no check
     again = training.train_command(config, out)

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import copy
 import json
 import time
 from pathlib import Path
@@ -117,7 +118,9 @@ def curriculum_callback(config: RunConfig, out: Path, curriculum: TorqueCurricul
     """The SB3 callback that carries out ``curriculum`` on a run (``points``: a resumed run's checks so far,
     :func:`~.curriculum.resumed_checks`; it goes on from the last one's scale, else from ``curriculum.start``).
     It sets the training env's limits when training starts and checks after each rollout once ``every`` steps
-    have passed, each check a point of ``curriculum.json``."""
+    have passed, each check a point of ``curriculum.json``. A check that ends the run
+    (:meth:`~.curriculum.TorqueCurriculum.ends_run`) keeps the policy's parameters; SB3 updates the policy once
+    more before the next step, where they are put back and training stops."""
     from stable_baselines3.common.callbacks import BaseCallback
 
     class TorqueCurriculumCallback(BaseCallback):
@@ -127,6 +130,7 @@ def curriculum_callback(config: RunConfig, out: Path, curriculum: TorqueCurricul
             self.scale = float(self.points[-1]["next_scale"]) if self.points else curriculum.start
             self.nominal = self.physics = None
             self.next = 0
+            self.passed = None  # the parameters of the policy whose check ended the run
 
         def _on_training_start(self):
             self.physics = live_physics(self.training_env)
@@ -139,10 +143,13 @@ def curriculum_callback(config: RunConfig, out: Path, curriculum: TorqueCurricul
             self.logger.record("curriculum/torque_scale", self.scale)
 
         def _on_step(self):
-            return True
+            if self.passed is None:
+                return True
+            self.model.policy.load_state_dict(self.passed)  # the policy checked, not the one updated since
+            return False
 
         def _on_rollout_end(self):
-            if self.scale <= 1.0 or self.model.num_timesteps < self.next:
+            if (self.scale <= 1.0 and not curriculum.stop) or self.model.num_timesteps < self.next:
                 return
             self.next = self.model.num_timesteps + curriculum.every
             t = time.perf_counter()
@@ -155,7 +162,14 @@ def curriculum_callback(config: RunConfig, out: Path, curriculum: TorqueCurricul
                                 "success_rate": r["success_rate"], "next_scale": self.scale,
                                 "check_seconds": round(time.perf_counter() - t, 2)})  # fmt: skip
             write_json(out / "curriculum.json", self.points)
-            if self.scale != before:
+            if curriculum.ends_run(before, r["success_rate"]):
+                self.passed = copy.deepcopy(self.model.policy.state_dict())
+                print(
+                    f"curriculum: {r['success_rate']:.0%} succeed at the env's own torque limits "
+                    f"({self.model.num_timesteps:,} steps); the run ends with this policy (stop)",
+                    flush=True,
+                )
+            elif self.scale != before:
                 self._apply()
                 limits = np.array2string(self.physics.tau_limits, precision=1, separator=", ")
                 what = "back off" if self.scale > before else "now"

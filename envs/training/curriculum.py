@@ -15,7 +15,10 @@ runs ``episodes`` seeded episodes (seeds ``seed + 20000`` on) at the limits it t
 above ``start``): a policy that lost the catch at a weaker motor relearns it at the stronger one it last passed.
 Each check is counted as training time (it decides what is trained next) and is a point of the run's
 ``curriculum.json``, which ``mr-gym train --resume`` reads back: it goes on from the scale of the last check up
-to the model it resumes. The learning curve and every evaluation of the run are at the env's own limits.
+to the model it resumes. With ``stop = true`` the checks go on at the env's own limits, and the first that
+passes there ends the run with the policy it checked (SB3's ``StopTrainingOnRewardThreshold``, on the success
+at the env's own motor): a run's last model is otherwise a draw (docs/training.md, the swing-ups' notes).
+The learning curve and every evaluation of the run are at the env's own limits.
 Whatever the env derives from its limits follows them while they are scaled: a randomized friction (a fraction
 of the limits) and, on the reaching tasks, the targets the motors can hold still.
 """
@@ -42,7 +45,8 @@ class TorqueCurriculum:
     ``start`` (>= 1): the first scale; ``factor`` (0 < factor < 1): what a passed check multiplies it by;
     ``threshold`` (0-1]: the deterministic policy's success at the current scale that passes a check;
     ``every``: steps between checks; ``episodes``: seeded episodes a check runs; ``back_off``: failed checks in a
-    row that raise the scale one step (0: never).
+    row that raise the scale one step (0: never); ``stop``: whether a passed check at the env's own limits ends
+    the run (checks go on there only then).
     """
 
     start: float = 4.0
@@ -51,9 +55,10 @@ class TorqueCurriculum:
     every: int = 500_000
     episodes: int = 64
     back_off: int = 0
+    stop: bool = False
 
     #: the fields added since the first runs with a curriculum, as those ran (a run config's older table lacks them)
-    LATER_FIELDS = {"back_off": 0}
+    LATER_FIELDS = {"back_off": 0, "stop": False}
 
     def __post_init__(self):
         _number("start", self.start, 1.0, 100.0, "from 1 (the env's own limits) to 100")
@@ -62,6 +67,8 @@ class TorqueCurriculum:
         object.__setattr__(self, "every", _count("every", self.every, 1, 10**10))
         object.__setattr__(self, "episodes", _count("episodes", self.episodes, 1, 10_000))
         object.__setattr__(self, "back_off", _count("back_off", self.back_off, 0, 10_000))
+        if not isinstance(self.stop, bool):
+            raise RunError(f"curriculum stop must be true or false; got {self.stop!r}")
         for name in ("start", "factor", "threshold"):
             object.__setattr__(self, name, float(getattr(self, name)))
 
@@ -72,7 +79,9 @@ class TorqueCurriculum:
         if d is None or d == {}:
             return None
         try:
-            d = check_fields("curriculum", d, cls, "a table of start, factor, threshold, every, episodes, back_off")
+            d = check_fields(
+                "curriculum", d, cls, "a table of start, factor, threshold, every, episodes, back_off, stop"
+            )
         except ValueError as e:
             raise RunError(str(e)) from None
         curriculum = cls(**d)
@@ -96,6 +105,11 @@ class TorqueCurriculum:
         if self.back_off and failed >= self.back_off:
             return min(self.start, scale / self.factor), 0
         return scale, failed
+
+    def ends_run(self, scale: float, success: float) -> bool:
+        """Whether a check at ``scale`` whose success rate was ``success`` ends the run: ``stop`` set, the scale
+        the env's own, the threshold reached."""
+        return self.stop and scale <= 1.0 and success >= self.threshold
 
 
 def _number(name, value, low, high, what, open_low=False, open_high=False):
