@@ -139,6 +139,23 @@ def test_a_saved_learner_loads_with_its_averages_and_entropy_critic_and_trains_o
     assert back.rho_r != model.rho_r  # it trained on, moving its average
 
 
+def test_an_update_that_leaves_the_policy_not_finite_is_an_error_that_says_so():
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from mr_gym.envs.training import RunError
+
+    torch.set_num_threads(1)
+    venv = DummyVecEnv([lambda: gym.make("mr/Reach2R-v0") for _ in range(2)])
+    model = AverageRewardPPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=2,
+                             policy_kwargs={"net_arch": [16]}, seed=1)  # fmt: skip
+    model.learn(64)  # a full rollout in the buffer
+    model.train()  # finite: trains on
+    with torch.no_grad():
+        model.policy.action_net.weight[0, 0] = float("nan")  # an overflowed step's result
+    with pytest.raises(RunError, match=r"AR-EAPO's policy is no longer finite after 64 steps"):
+        model.train()
+
+
 def test_a_state_dependent_spread_starts_as_the_constant_one_and_then_differs_across_states(tmp_path):
     """``state_dependent_std``: the spread is a head of the policy network (AR-EAPO's). It starts at
     ``exp(log_std_init)`` at every state, learning makes it a function of the state, and it survives a save."""

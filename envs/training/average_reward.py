@@ -36,6 +36,8 @@ from stable_baselines3.common.preprocessing import get_action_dim
 from stable_baselines3.common.utils import obs_as_tensor
 from torch import nn
 
+from .errors import RunError
+
 __all__ = [
     "AR_EAPO",
     "AR_EAPO_POLICY",
@@ -181,6 +183,13 @@ class AverageRewardPPO(PPO):
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "entropy_optimizer", "_entropy_returns"]
 
+    def _not_finite(self) -> str:
+        return (
+            f"AR-EAPO's policy is no longer finite after {self.num_timesteps:,} steps: an update overflowed. "
+            "The run's checkpoints and best model are kept (docs/training.md, the swing-ups' notes: one such "
+            "run, its policy's mean far past the squash's saturation before it)."
+        )
+
     def _entropy_values(self, obs: np.ndarray) -> np.ndarray:
         """The entropy critic's values of observations ``(..., obs_dim)``."""
         with th.no_grad():
@@ -216,8 +225,17 @@ class AverageRewardPPO(PPO):
         self.logger.record("rollout/rho_entropy", self.rho_e)
 
     def train(self) -> None:
-        """PPO's epochs on the summed advantages, then as many epochs of the entropy critic on its returns."""
-        super().train()
+        """PPO's epochs on the summed advantages, then as many epochs of the entropy critic on its returns. An
+        update that left the policy's parameters not finite is a :class:`~.errors.RunError` that says so (not
+        torch's error at the next forward pass)."""
+        try:
+            super().train()
+        except ValueError:
+            if all(bool(th.isfinite(x).all()) for x in self.policy.parameters()):
+                raise
+            raise RunError(self._not_finite()) from None
+        if not all(bool(th.isfinite(x).all()) for x in self.policy.parameters()):
+            raise RunError(self._not_finite())
         # PPO's epochs left the buffer's rows env-major (SB3's swap_and_flatten): the targets the same way
         obs = self.rollout_buffer.observations.reshape(-1, *self.observation_space.shape)
         target = th.as_tensor(self._entropy_returns.swapaxes(0, 1).reshape(-1), device=self.device)
