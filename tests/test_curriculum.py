@@ -248,9 +248,9 @@ def test_the_command_line_keeps_the_curriculum_in_the_run(tmp_path, capsys):
               "--out", str(out), "--eval-episodes", "2", "--curve-points", "1", "--curve-episodes", "1",
               "--no-progress"])  # fmt: skip
     config = json.loads((out / "config.json").read_text())
-    # back_off is the table's; the others are given or the defaults
+    # back_off and stop are the table's; the others are given or the defaults
     assert config["curriculum"] == {"start": 2.0, "factor": 0.9, "threshold": 0.8, "every": 512, "episodes": 2,
-                                    "back_off": 4, "stop": False}  # fmt: skip
+                                    "back_off": 4, "stop": True}  # fmt: skip
     points = json.loads((out / "curriculum.json").read_text())
     assert points and all(p["scale"] == 2.0 for p in points)  # an untrained policy passes no check
     again = training.train_command(config, out)
