@@ -183,12 +183,14 @@ class AverageRewardPPO(PPO):
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "entropy_optimizer", "_entropy_returns"]
 
-    def _not_finite(self) -> str:
-        return (
-            f"AR-EAPO's policy is no longer finite after {self.num_timesteps:,} steps: an update overflowed. "
-            "The run's checkpoints and best model are kept (docs/training.md, the swing-ups' notes: one such "
-            "run, its policy's mean far past the squash's saturation before it)."
-        )
+    def _check_finite(self) -> None:
+        """A :class:`~.errors.RunError` if the policy's parameters are not all finite."""
+        if not all(bool(th.isfinite(x).all()) for x in self.policy.parameters()):
+            raise RunError(
+                f"AR-EAPO's policy is no longer finite after {self.num_timesteps:,} steps: an update overflowed. "
+                "The run's checkpoints and best model are kept (docs/training.md, the swing-ups' notes: one such "
+                "run, its policy's mean far past the squash's saturation before it)."
+            ) from None
 
     def _entropy_values(self, obs: np.ndarray) -> np.ndarray:
         """The entropy critic's values of observations ``(..., obs_dim)``."""
@@ -230,12 +232,10 @@ class AverageRewardPPO(PPO):
         torch's error at the next forward pass)."""
         try:
             super().train()
-        except ValueError:
-            if all(bool(th.isfinite(x).all()) for x in self.policy.parameters()):
-                raise
-            raise RunError(self._not_finite()) from None
-        if not all(bool(th.isfinite(x).all()) for x in self.policy.parameters()):
-            raise RunError(self._not_finite())
+        except ValueError:  # torch's, at the forward pass after the update that overflowed
+            self._check_finite()
+            raise
+        self._check_finite()
         # PPO's epochs left the buffer's rows env-major (SB3's swap_and_flatten): the targets the same way
         obs = self.rollout_buffer.observations.reshape(-1, *self.observation_space.shape)
         target = th.as_tensor(self._entropy_returns.swapaxes(0, 1).reshape(-1), device=self.device)
