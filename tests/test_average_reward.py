@@ -118,6 +118,53 @@ def test_the_policy_is_a_squashed_gaussian_whose_actions_stay_within_the_limits(
     assert float((-log_prob).mean()) < 2 * math.log(2.0)  # below the uniform's entropy: log 2 a dimension
 
 
+class _ActionsSeen(gym.Wrapper):
+    """Records every action the env is given."""
+
+    def __init__(self, env):
+        super().__init__(env)
+        self.seen = []
+
+    def step(self, action):
+        self.seen.append(np.array(action, dtype=np.float64))
+        return self.env.step(action)
+
+
+def test_a_saturated_policys_log_probability_is_that_of_its_gaussian_sample_and_its_update_stays_finite():
+    """A policy whose mean (before the squash) is 40, far past where float32's ``tanh`` is 1 (8.3): every
+    action is at the limit, so ``atanh`` of the action (SB3's way back to the sample) reads 8.3 for all of them.
+    The buffer must keep the Gaussian sample ``u`` itself: ``tanh(u)`` is what the env was given, ``(u - 40) /
+    sigma`` a standard normal draw, and the stored ``log pi`` the squashed Gaussian's density at ``u``, computed
+    here with torch's ``Normal`` (with ``u = 8.3`` it is about -3,700 lower). The update then sees a ratio of 1 and
+    leaves the policy finite and its mean where it was, give or take PPO's clipped step."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    torch.set_num_threads(1)
+    seen = _ActionsSeen(gym.make("mr/Reach2R-v0"))
+    venv = DummyVecEnv([lambda: seen])
+    log_std = -1.0
+    model = AverageRewardPPO("MlpPolicy", venv, n_steps=64, batch_size=64, n_epochs=2, seed=0,
+                             policy_kwargs={"net_arch": [16], "log_std_init": log_std})  # fmt: skip
+    with torch.no_grad():
+        model.policy.action_net.weight.zero_()
+        model.policy.action_net.bias.fill_(40.0)
+    model.learn(64)
+    buf = model.rollout_buffer
+    u = buf.actions.reshape(64, -1).astype(np.float64)
+    sigma = math.exp(log_std)
+    z = (u - 40.0) / sigma
+    assert np.abs(z).max() < 6.0 and abs(z.mean()) < 0.5 and 0.6 < z.std() < 1.4  # the samples, not 8.3
+    given = np.array(seen.seen[:64]).reshape(64, -1)
+    np.testing.assert_allclose(given, np.tanh(u) * venv.action_space.high, rtol=0, atol=1e-6)
+    normal = torch.distributions.Normal(torch.tensor(40.0, dtype=torch.float64), sigma)
+    expected = normal.log_prob(torch.as_tensor(u)).sum(1).numpy() - np.log(1 - np.tanh(u) ** 2 + 1e-6).sum(1)
+    np.testing.assert_allclose(buf.log_probs.reshape(-1), expected, rtol=1e-5, atol=1e-3)
+    before = model.policy.action_net.bias.detach().clone()
+    model.train()  # finite, or a RunError
+    assert model.logger.name_to_value["train/approx_kl"] < 0.1  # the ratios near 1
+    assert float((model.policy.action_net.bias.detach() - before).abs().max()) < 1.0
+
+
 def test_a_saved_learner_loads_with_its_averages_and_entropy_critic_and_trains_on(tmp_path):
     from stable_baselines3.common.vec_env import DummyVecEnv
 

@@ -114,6 +114,30 @@ class SquashedGaussianPolicy(ActorCriticPolicy):
             del self.log_std  # SB3's parameter, unused (and PPO logs train/std from it only if it is there)
             self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)
 
+    #: set by :class:`AverageRewardPPO`: its buffer keeps the Gaussian samples ``u``, and :meth:`evaluate_actions`
+    #: takes them (SB3's contract, the squashed actions, where it is not set)
+    evaluates_gaussian_samples = False
+
+    def forward(self, obs: th.Tensor, deterministic: bool = False):
+        """SB3's, with ``log pi`` of the Gaussian sample ``u`` itself, kept in :attr:`gaussian_actions`. SB3
+        recovers ``u`` from the squashed action as ``atanh(a)``, which float32 caps at 8.3 (``tanh`` is 1 past
+        it): a policy whose mean ran past that had every saturated action read as ``u = 8.3``, its
+        ``log pi`` thousands below the truth, its entropy reward as large the other way, and an update's
+        gradient on it pushing the mean further out without bound, until the ratio overflowed."""
+        actions, values, _ = super().forward(obs, deterministic)
+        dist = self.action_dist  # the distribution super() just sampled from, holding its sample
+        self.gaussian_actions = dist.gaussian_actions.reshape(actions.shape)
+        return actions, values, dist.log_prob(actions, dist.gaussian_actions)
+
+    def evaluate_actions(self, obs: th.Tensor, actions: th.Tensor):
+        """SB3's, but with :attr:`evaluates_gaussian_samples` ``actions`` are the Gaussian samples ``u`` (before
+        the squash), whose ``log pi`` is exact however far past the squash's saturation they are."""
+        if not self.evaluates_gaussian_samples:
+            return super().evaluate_actions(obs, actions)
+        squashed = th.tanh(actions)
+        values, _, entropy = super().evaluate_actions(obs, squashed)
+        return values, self.action_dist.log_prob(squashed, actions), entropy
+
     def _get_action_dist_from_latent(self, latent_pi: th.Tensor):
         if not self.state_dependent_std:
             return super()._get_action_dist_from_latent(latent_pi)
@@ -126,7 +150,16 @@ class SquashedGaussianPolicy(ActorCriticPolicy):
 
 class _DeferredBuffer(RolloutBuffer):
     """SB3's rollout buffer whose returns and advantages are left to :class:`AverageRewardPPO` (which needs the
-    whole rollout first: its averages and the entropy stream)."""
+    whole rollout first: its averages and the entropy stream), and which keeps the Gaussian samples ``u`` of
+    :attr:`policy` (a :class:`SquashedGaussianPolicy`) in place of the squashed actions: ``tanh(u)`` is what
+    the env was given, ``u`` what the update needs (:meth:`SquashedGaussianPolicy.forward`)."""
+
+    policy: SquashedGaussianPolicy | None = None
+
+    def add(self, obs, action, reward, episode_start, value, log_prob) -> None:
+        if self.policy is not None:
+            action = self.policy.gaussian_actions.cpu().numpy()
+        super().add(obs, action, reward, episode_start, value, log_prob)
 
     def compute_returns_and_advantage(self, last_values: th.Tensor, dones: np.ndarray) -> None:
         self.last_values = last_values.clone().cpu().numpy().flatten()
@@ -169,6 +202,9 @@ class AverageRewardPPO(PPO):
             raise ValueError(f"AverageRewardPPO takes a flat (Box) observation, not {type(self.observation_space).__name__}"
                              " (a goal env's Dict: use its flat twin)")  # fmt: skip
         super()._setup_model()
+        if isinstance(self.policy, SquashedGaussianPolicy) and isinstance(self.rollout_buffer, _DeferredBuffer):
+            self.rollout_buffer.policy = self.policy  # it keeps the Gaussian samples, the update takes them
+            self.policy.evaluates_gaussian_samples = True
         # the entropy critic: a network built as the value network is (its layers, its activation), saved with
         # the policy (a submodule), trained by an optimizer of its own
         p = self.policy
