@@ -165,6 +165,24 @@ def test_a_saturated_policys_log_probability_is_that_of_its_gaussian_sample_and_
     assert float((model.policy.action_net.bias.detach() - before).abs().max()) < 1.0
 
 
+def test_a_forward_pass_between_the_action_and_the_buffer_is_an_error_not_a_wrong_sample():
+    """The buffer takes the policy's last Gaussian samples: a callback that runs the policy between the env's
+    step and the buffer's ``add`` would hand it another batch's, so that is an error."""
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    class _Peeks(BaseCallback):
+        def _on_step(self):
+            self.model.policy(torch.as_tensor(self.locals["new_obs"], dtype=torch.float32))
+            return True
+
+    torch.set_num_threads(1)
+    venv = DummyVecEnv([lambda: gym.make("mr/Reach2R-v0")])
+    model = AverageRewardPPO("MlpPolicy", venv, n_steps=16, batch_size=16, policy_kwargs={"net_arch": [8]}, seed=0)
+    with pytest.raises(RuntimeError, match="last Gaussian samples are not those of the actions"):
+        model.learn(16, callback=_Peeks())
+
+
 def test_a_saved_learner_loads_with_its_averages_and_entropy_critic_and_trains_on(tmp_path):
     from stable_baselines3.common.vec_env import DummyVecEnv
 

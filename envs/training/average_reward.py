@@ -126,7 +126,7 @@ class SquashedGaussianPolicy(ActorCriticPolicy):
         gradient on it pushing the mean further out without bound, until the ratio overflowed."""
         actions, values, _ = super().forward(obs, deterministic)
         dist = self.action_dist  # the distribution super() just sampled from, holding its sample
-        self.gaussian_actions = dist.gaussian_actions.reshape(actions.shape)
+        self.gaussian_actions = dist.gaussian_actions.detach().reshape(actions.shape)
         return actions, values, dist.log_prob(actions, dist.gaussian_actions)
 
     def evaluate_actions(self, obs: th.Tensor, actions: th.Tensor):
@@ -158,7 +158,10 @@ class _DeferredBuffer(RolloutBuffer):
 
     def add(self, obs, action, reward, episode_start, value, log_prob) -> None:
         if self.policy is not None:
-            action = self.policy.gaussian_actions.cpu().numpy()
+            sample = self.policy.gaussian_actions.cpu().numpy()
+            if not np.allclose(np.tanh(sample), action, rtol=0.0, atol=1e-5):  # a forward pass between (a callback)
+                raise RuntimeError("the policy's last Gaussian samples are not those of the actions the env was given")
+            action = sample
         super().add(obs, action, reward, episode_start, value, log_prob)
 
     def compute_returns_and_advantage(self, last_values: th.Tensor, dones: np.ndarray) -> None:
