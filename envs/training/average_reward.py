@@ -123,7 +123,7 @@ class SquashedGaussianPolicy(ActorCriticPolicy):
         recovers ``u`` from the squashed action as ``atanh(a)``, which float32 caps at 8.3 (``tanh`` is 1 past
         it): a policy whose mean ran past that had every saturated action read as ``u = 8.3``, its
         ``log pi`` thousands below the truth, its entropy reward as large the other way, and an update's
-        gradient on it pushing the mean further out without bound, until the ratio overflowed."""
+        gradient on it pushing the mean further out without bound, until an update overflowed."""
         actions, values, _ = super().forward(obs, deterministic)
         dist = self.action_dist  # the distribution super() just sampled from, holding its sample
         self.gaussian_actions = dist.gaussian_actions.detach().reshape(actions.shape)
