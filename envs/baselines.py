@@ -404,10 +404,10 @@ class SwingUpController:
        torque limit 0, tracked with its feedback gains (a time-varying LQR about the plan);
     3. **replanned on a receding horizon** (model-predictive control): every ``replan`` steps, a new plan from the
        measured state over ``max(deadline - k, min_horizon)`` steps, warm-started with the rest of the last one. A
-       single plan of a weak arm's swing-up ends some tenths of a radian off upright, outside the Acrobot's LQR basin
-       (its 4 N m elbow holds it from about 0.05 rad); each replan starts where the arm is and optimises on, so the
-       arm arrives, and past the deadline the plans over ``min_horizon`` steps balance it. ``iterations``: the
-       first plan's and each replan's most iLQR iterations;
+       single plan of a weak arm's swing-up ends some tenths of a radian off upright, outside the Acrobot's LQR
+       basin (its 4 N m elbow holds it from about 0.02 rad at rest); each replan starts where the arm is and
+       optimises on, so the arm arrives, and past the deadline the plans over ``min_horizon`` steps balance it.
+       ``iterations``: the first plan's and each replan's most iLQR iterations;
     4. **an LQR catch**: the discrete LQR of the step linearized at upright (``model.step_derivatives``, the actuated
        columns of ``B``; :func:`~mr_gym.symbolic.control.lqr`) takes over inside its basin (every joint within
        ``catch`` rad of upright, every speed within ``4 catch`` rad/s) and holds the arm without planning.

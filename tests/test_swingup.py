@@ -85,6 +85,48 @@ def test_the_observation_reward_and_hold_are_their_definitions():
     assert r == pytest.approx(info["reward_height"] - task.ctrl_cost, abs=1e-9) and info["reward_upright"] == 0.0
 
 
+@pytest.mark.parametrize("env_id", ["mr/AcrobotSwingUp-v0", "mr/PendubotSwingUp-v0"])
+def test_start_upright_is_the_balance_alone_and_hanging_is_the_default(env_id):
+    """``start="upright"``: every reset (single and vector env, autoreset included) is at rest within
+    ``start_spread`` of upright; the default is hanging within 0.1 rad, the very draws of ``start="hanging",
+    start_spread=0.1``; both pass Gymnasium's checker."""
+    from gymnasium.utils.env_checker import check_env
+
+    up = gym.make(env_id, start="upright", start_spread=0.02)
+    task = up.unwrapped.task
+    for seed in range(20):
+        _, info = up.reset(seed=seed)
+        err = np.angle(np.exp(1j * (task.physics.q[0] - task.upright)))
+        assert np.abs(err).max() <= 0.02 and info["upright_error"] <= 0.02
+        np.testing.assert_array_equal(task.physics.qd[0], 0.0)
+    check_env(up.unwrapped, skip_render_check=True)
+    default, hanging = gym.make(env_id), gym.make(env_id, start="hanging", start_spread=0.1)
+    for seed in range(5):
+        a, b = default.reset(seed=seed)[0], hanging.reset(seed=seed)[0]
+        np.testing.assert_array_equal(a, b)
+        err = np.angle(np.exp(1j * (default.unwrapped.task.physics.q[0] - task.hanging)))
+        assert np.abs(err).max() <= 0.1
+    vec = gym.make_vec(env_id, num_envs=8, max_episode_steps=5, autoreset_mode="SAME_STEP", start="upright",
+                       start_spread=0.05)  # fmt: skip
+    vp = vec.unwrapped.task.physics
+    vec.reset(seed=0)
+    for k in range(11):  # the arms reset at once (truncated at 5 steps, reset in the same step), twice
+        *_, trunc, _ = vec.step(np.ones((8, 1), np.float32))
+        if k in (4, 9):
+            assert trunc.all()
+            err = np.angle(np.exp(1j * (vp.q - task.upright)))
+            assert np.abs(err).max() <= 0.05 and np.all(vp.qd == 0.0)
+    vec.close()
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [({"start": "top"}, "start must be one of 'hanging', 'upright'"),
+                                              ({"start_spread": -0.1}, "start_spread must be non-negative"),
+                                              ({"start_spread": 4.0}, "start_spread must be .* at most 3.14")])  # fmt: skip
+def test_the_start_is_checked(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make("mr/AcrobotSwingUp-v0", **kwargs)
+
+
 def test_energy_pumping_raises_the_energy_toward_the_top():
     """The pumping law ``sat(k (E_up - E) qd_a)`` makes the energy's rate ``tau_a qd_a`` non-negative below ``E_up``:
     rolled out from hanging, the energy rises, and with a strong gain (saturated: bang-bang) it climbs most of the way
@@ -125,7 +167,7 @@ def test_the_plan_keeps_the_passive_torque_zero_and_the_lqr_holds_the_pendubot()
 
 def test_the_acrobot_is_caught_by_replanning_where_one_plan_falls_short():
     """One iLQR plan of the Acrobot's swing-up (its 4 N m elbow) ends some tenths of a radian off upright, outside
-    its LQR's basin of about 0.05 rad; replanning every ``replan`` steps from the measured state gets it up and
+    its LQR's basin (about 0.02 rad at rest: ``examples/swingup_catch_basin.py``); replanning every ``replan`` steps from the measured state gets it up and
     holds it for the 2 s."""
     env = gym.make("mr/AcrobotSwingUp-v0")
     env.reset(seed=1)
@@ -191,3 +233,25 @@ def test_ilqr_with_a_passive_joint_swings_the_pendubot_up():
     np.testing.assert_array_equal(res.tau[:, 1], 0.0)
     assert np.abs(pol.cost.error(np.concatenate([res.q[-1], res.qd[-1]]))[:2]).max() < 0.1
     assert all(b <= a for a, b in zip(res.costs, res.costs[1:]))
+
+
+def test_the_catch_basin_example_shows_the_acrobots_narrow_basin():
+    """``python examples/swingup_catch_basin.py`` as a user runs it, in a fresh process: the LQR catch alone holds
+    the Pendubot from rest within 0.1 rad of upright in (nearly) every episode, the Acrobot from 0.02 rad but from
+    0.1 rad in at most half, at its own torque and at 4 times it (docs/training.md, "Why the Acrobot's catch is the
+    harder one")."""
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    out = subprocess.run([sys.executable, str(root / "examples" / "swingup_catch_basin.py"), "20"],
+                         capture_output=True, text=True, timeout=600, check=True).stdout  # fmt: skip
+    rows = {(m[1], m[2]): [int(x) for x in re.findall(r"(\d+) %", m[3])]
+            for m in re.finditer(r"\| mr/(\w+)SwingUp-v0 \| (\w+) \|(.*)\|", out)}  # fmt: skip
+    assert set(rows) == {(arm, s) for arm in ("Acrobot", "Pendubot") for s in ("1x", "4x")}, out
+    for scale in ("1x", "4x"):
+        acrobot, pendubot = rows["Acrobot", scale], rows["Pendubot", scale]  # spreads 0.02, 0.05, 0.1, 0.2 rad
+        assert acrobot[0] >= 85 and acrobot[2] <= 50, out
+        assert pendubot[0] == pendubot[1] == 100 and pendubot[2] >= 90, out

@@ -21,12 +21,16 @@ from ..layout import ObsLayout
 from ..task import ArmTask
 from .sampling import uniform
 
-__all__ = ["SwingUpEnv", "SwingUpTask", "SwingUpVectorEnv"]
+__all__ = ["STARTS", "SwingUpEnv", "SwingUpTask", "SwingUpVectorEnv"]
+
+#: where an episode starts (``start=``): hanging (the swing-up) or upright (the balance alone), at rest
+STARTS = ("hanging", "upright")
 
 
 class SwingUpTask(ArmTask):
-    """Start hanging at rest (``+-0.1`` rad), end upright: every joint within ``upright_tolerance`` of the upright
-    configuration (wrapped) for ``hold_seconds`` running."""
+    """Start hanging at rest (each joint within ``start_spread``, 0.1 rad, of it), end upright: every joint within
+    ``upright_tolerance`` of the upright configuration (wrapped) for ``hold_seconds`` running. ``start="upright"``
+    starts within ``start_spread`` of upright instead, at rest: the balance alone (the catch a swing-up ends in)."""
 
     name = "swing_up"
     info_keys = ("upright_error", "held", "reward_height", "reward_upright", "reward_ctrl")
@@ -42,6 +46,8 @@ class SwingUpTask(ArmTask):
         upright_tolerance: float = 0.2,
         hold_seconds: float = 2.0,
         upright_bonus: float = 1.0,
+        start: str = "hanging",
+        start_spread: float = 0.1,
         **kwargs,
     ):
         super().__init__(num, robot, actuated=actuated, **kwargs)
@@ -56,6 +62,10 @@ class SwingUpTask(ArmTask):
         self.upright_tolerance = check_number("upright_tolerance", upright_tolerance, positive=True)
         self.hold_seconds = check_number("hold_seconds", hold_seconds, positive=True)
         self.upright_bonus = check_number("upright_bonus", upright_bonus)
+        if start not in STARTS:
+            raise ValueError(f"start must be one of {', '.join(map(repr, STARTS))}; got {start!r}")
+        self.start = start
+        self.start_spread = check_number("start_spread", start_spread, most=math.pi)
         self.length = float(r.M[0, 3])  # the links' lengths (the arm lies along x at q = 0)
         #: the upright configuration: the first link against gravity, the others straight (and hanging: with it)
         self.upright = np.zeros(p.n)
@@ -77,7 +87,8 @@ class SwingUpTask(ArmTask):
 
     def sample(self, i, rng, options):
         p = self.physics
-        p.q[i] = self.hanging + uniform(rng, -0.1, 0.1, p.n)
+        s = self.start_spread
+        p.q[i] = (self.upright if self.start == "upright" else self.hanging) + uniform(rng, -s, s, p.n)
         p.qd[i] = 0.0
         self.held[i] = 0.0
         for key, where in (("q", p.q), ("qd", p.qd)):
@@ -121,13 +132,15 @@ _DOC = """
     ``reward_height``, ``reward_upright``, ``reward_ctrl`` and ``is_success`` (upright for ``hold_seconds``, 2 s).
 
     ## Starting State
-    Hanging, each joint within +-0.1 rad of it, at rest; ``reset(options={"q": ..., "qd": ...})`` sets them.
+    Hanging, each joint within +-``start_spread`` (0.1 rad) of it, at rest; with ``start="upright"``, upright (the
+    balance alone: the catch that ends a swing-up); ``reset(options={"q": ..., "qd": ...})`` sets them.
 
     ## Episode End
     Truncation after 500 steps (10 s); termination only if the integration became unstable.
 
     ## Arguments
-    ``actuated`` (two booleans), ``upright_tolerance``, ``hold_seconds``, ``upright_bonus``, ``ctrl_cost``, ``sim``
+    ``actuated`` (two booleans), ``upright_tolerance``, ``hold_seconds``, ``upright_bonus``, ``start`` (``"hanging"``
+    or ``"upright"``), ``start_spread`` (rad), ``ctrl_cost``, ``sim``
     or its fields, ``robot`` (a planar arm in a vertical plane) and ``robot_kwargs`` (``tau_limits``), ``render_mode``
     (the upright configuration as a ghost, the passive joint hollow).
 
