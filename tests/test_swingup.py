@@ -167,8 +167,8 @@ def test_the_plan_keeps_the_passive_torque_zero_and_the_lqr_holds_the_pendubot()
 
 def test_the_acrobot_is_caught_by_replanning_where_one_plan_falls_short():
     """One iLQR plan of the Acrobot's swing-up (its 4 N m elbow) ends some tenths of a radian off upright, outside
-    its LQR's basin (about 0.02 rad at rest: ``examples/swingup_catch_basin.py``); replanning every ``replan`` steps from the measured state gets it up and
-    holds it for the 2 s."""
+    its LQR's basin (about 0.02 rad at rest: ``examples/swingup_catch_basin.py``); replanning every ``replan``
+    steps from the measured state gets it up and holds it for the 2 s."""
     env = gym.make("mr/AcrobotSwingUp-v0")
     env.reset(seed=1)
     t = env.unwrapped.task.physics
