@@ -476,6 +476,16 @@ class SwingUpController:
         n = self.task.physics.n
         return bool(np.abs(e[:n]).max() < self.catch and np.abs(e[n:]).max() < 4 * self.catch)
 
+    def catch_action(self, e) -> np.ndarray:
+        """The LQR catch's action at the state error ``e`` (``x - upright``, wrapped): ``-K e`` as a fraction of the
+        actuated joints' torque limits, clipped to the action space (inside its basin or not)."""
+        return self._action(-self.K @ e)
+
+    def _action(self, u) -> np.ndarray:
+        """The actuated joints' torques ``u`` as the env's action (a fraction of their limits, clipped)."""
+        t = self.task.physics
+        return np.clip(u / t.tau_limits[t.actuated], -1.0, 1.0).astype(np.float32)
+
     def __call__(self, obs=None):
         t = self.task.physics
         q, qd = t.q[0].copy(), t.qd[0].copy()
@@ -487,17 +497,15 @@ class SwingUpController:
         self._k += 1
         e = self.cost.error(np.concatenate([q, qd]))
         if self.in_basin(e):
-            u = -self.K @ e
-        else:
-            j = k - self._k0
-            if j >= self.replan or j >= len(self.plan.tau):  # replan from here, warm-started by the rest
-                h = max(self.deadline - k, self.min_horizon)
-                rest = self.plan.tau[j:]
-                U = np.vstack([rest, np.zeros((max(0, h - len(rest)), t.n))])[:h]
-                self.plan, self._k0, j = self.make_plan(q, qd, U, self.iterations[1]), k, 0
-            p = self.plan
-            u = (p.tau[j] + p.K[j] @ (e - self.cost.error(np.concatenate([p.q[j], p.qd[j]]))))[t.actuated]
-        return np.clip(u / t.tau_limits[t.actuated], -1.0, 1.0).astype(np.float32)
+            return self.catch_action(e)
+        j = k - self._k0
+        if j >= self.replan or j >= len(self.plan.tau):  # replan from here, warm-started by the rest
+            h = max(self.deadline - k, self.min_horizon)
+            rest = self.plan.tau[j:]
+            U = np.vstack([rest, np.zeros((max(0, h - len(rest)), t.n))])[:h]
+            self.plan, self._k0, j = self.make_plan(q, qd, U, self.iterations[1]), k, 0
+        p = self.plan
+        return self._action((p.tau[j] + p.K[j] @ (e - self.cost.error(np.concatenate([p.q[j], p.qd[j]]))))[t.actuated])
 
 
 class RandomPolicy:

@@ -4,8 +4,9 @@
 
 For the Acrobot (elbow driven) and the Pendubot (shoulder driven), at their own torque limits and at 4 times
 them, the envs are started at rest within ``s`` rad of upright in each joint (``start="upright"``,
-``start_spread=s``) and held by the baseline's LQR catch alone (:class:`mr_gym.envs.baselines.SwingUpController`'s
-gains, the discrete LQR of the step linearized at upright, ch 8's derivatives; its torque clipped at the limit).
+``start_spread=s``) and held by the baseline's LQR catch alone
+(:meth:`mr_gym.envs.baselines.SwingUpController.catch_action`: the discrete LQR of the step linearized at
+upright, ch 8's derivatives; its torque clipped at the limit).
 A row is the share of seeded episodes that succeed (every joint within the task's 0.2 rad for 2 s) within 3 s.
 
 What it shows (docs/training.md, "Why the Acrobot's catch is the harder one"): the Pendubot's catch holds from
@@ -31,13 +32,12 @@ def caught(env_id: str, spread: float, scale: float, episodes: int) -> float:
     physics = env.unwrapped.task.physics
     physics.tau_limits[:] = physics.tau_limits * scale
     catch = SwingUpController(env)
-    limit = physics.tau_limits[physics.actuated]
     wins = 0
     for seed in range(episodes):
         env.reset(seed=seed)
         for _ in range(150):
             e = catch.cost.error(np.concatenate([physics.q[0], physics.qd[0]]))
-            *_, info = env.step(np.clip(-(catch.K @ e) / limit, -1.0, 1.0).astype(np.float32))
+            *_, info = env.step(catch.catch_action(e))
             if info["is_success"]:
                 wins += 1
                 break
