@@ -255,3 +255,32 @@ def test_the_catch_basin_example_shows_the_acrobots_narrow_basin():
         acrobot, pendubot = rows["Acrobot", scale], rows["Pendubot", scale]  # spreads 0.02, 0.05, 0.1, 0.2 rad
         assert acrobot[0] >= 85 and acrobot[2] <= 50, out
         assert pendubot[0] == pendubot[1] == 100 and pendubot[2] >= 90, out
+
+
+def test_the_action_noise_example_shows_the_baselines_long_replans_lose_a_noisy_swing(tmp_path):
+    """``python examples/swingup_action_noise.py`` as a user runs it, in a fresh process, on the Pendubot with
+    noise of 2 % of its motor on every action: the baseline with its defaults (2 s replans past the deadline) ends
+    no more than one of 3 episodes held, with ``min_horizon=50`` (1 s replans) and the LQR catch alone from the top
+    every one; and ``--run`` adds a trained run's policy on the same episodes (a run of a few steps here: its column
+    is there, whatever its rate). docs/training.md, "How precise the swing-up must be"."""
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from mr_gym.envs import cli
+
+    run = tmp_path / "run"
+    cli.main(["train", "--env", "mr/PendubotSwingUp-v0", "--algo", "ar-eapo", "--timesteps", "1024", "--n-envs", "8",
+              "--seed", "0", "--out", str(run), "--eval-episodes", "2", "--curve-points", "1", "--curve-episodes", "1",
+              "--no-progress"])  # fmt: skip
+    root = Path(__file__).resolve().parents[1]
+    out = subprocess.run([sys.executable, str(root / "examples" / "swingup_action_noise.py"), "--episodes", "3",
+                          "--sigmas", "0.02", "--env", "mr/PendubotSwingUp-v0", "--run", str(run)],
+                         capture_output=True, text=True, timeout=600, check=True).stdout  # fmt: skip
+    assert "| the baseline | min_horizon=50 | the catch alone, from 0.02 rad | the run's policy |" in out, out
+    rows = re.findall(r"\| mr/PendubotSwingUp-v0 \| 0\.02 \|(.*)\|", out)
+    assert len(rows) == 1, out
+    baseline, short_replans, catch, trained = (int(x) for x in re.findall(r"(\d+) %", rows[0]))
+    assert baseline <= 34 and short_replans == 100 and catch == 100, out
+    assert 0 <= trained <= 100, out
