@@ -15,8 +15,8 @@ learner's exploration, or an imprecise actuator, does to the same swing. The col
 A cell is the share of seeded episodes that end in success (:func:`mr_gym.envs.baselines.evaluate`: every joint
 within the task's 0.2 rad of upright for the last 2 s), as in the training table.
 
-What it shows (docs/training.md, "How precise the swing-up must be"): at the top, either catch holds through noise
-as large as a fresh policy's; the baseline's swing-up with its defaults does not survive 2 % of the motor on
+What it shows (docs/training.md, "How precise the swing-up must be"): at the top, either catch holds through each
+of these noises; the baseline's swing-up with its defaults does not survive 2 % of the motor on
 either arm (its 2 s replans past the deadline lose the arm); with 1 s replans the Pendubot's survives 5 %, the
 Acrobot's in part, where the Pendubot's policy learnt with AR-EAPO holds through 10 %.
 """
