@@ -61,12 +61,18 @@ def main(argv=None) -> None:
     ap.add_argument("--env", nargs="+", default=ENVS, choices=ENVS, help="the swing-ups (default both)")
     ap.add_argument("--run", help="a trained run folder of one of them: its policy under the same noise")
     args = ap.parse_args(argv)
+    if args.episodes < 1:
+        ap.error(f"--episodes must be a whole number >= 1; got {args.episodes}")
+    if not all(0 <= s < float("inf") for s in args.sigmas):
+        ap.error(f"--sigmas must be finite numbers >= 0; got {args.sigmas}")
     trained = None
     if args.run:
         from mr_gym.envs.training.evaluation import deterministic_policy
         from mr_gym.envs.training.rundir import load_run
 
         config, model = load_run(args.run)
+        if config.env not in args.env:
+            ap.error(f"--run {args.run} trained {config.env}, not one of --env {' '.join(args.env)}")
         trained = (config.env, deterministic_policy(model), config.env_kwargs or {})
     columns = ["the baseline", "min_horizon=50", "the catch alone, from 0.02 rad"]
     if trained:

@@ -284,3 +284,11 @@ def test_the_action_noise_example_shows_the_baselines_long_replans_lose_a_noisy_
     baseline, short_replans, catch, trained = (int(x) for x in re.findall(r"(\d+) %", rows[0]))
     assert baseline <= 34 and short_replans == 100 and catch == 100, out
     assert 0 <= trained <= 100, out
+    example = [sys.executable, str(root / "examples" / "swingup_action_noise.py")]
+    for args, message in ((["--episodes", "0"], "--episodes must be a whole number >= 1"),
+                          (["--sigmas", "-0.1"], "--sigmas must be finite numbers >= 0"),
+                          (["--sigmas", "nan"], "--sigmas must be finite numbers >= 0"),
+                          (["--env", "mr/AcrobotSwingUp-v0", "--run", str(run)],
+                           "trained mr/PendubotSwingUp-v0, not one of --env mr/AcrobotSwingUp-v0")):  # fmt: skip
+        bad = subprocess.run(example + args, capture_output=True, text=True, timeout=600)
+        assert bad.returncode == 2 and message in bad.stderr, (args, bad.stderr)
