@@ -476,6 +476,11 @@ class SwingUpController:
         n = self.task.physics.n
         return bool(np.abs(e[:n]).max() < self.catch and np.abs(e[n:]).max() < 4 * self.catch)
 
+    def state_error(self) -> np.ndarray:
+        """The env's arm's state error to upright now (``x - upright``, the angles wrapped the short way round)."""
+        t = self.task.physics
+        return self.cost.error(np.concatenate([t.q[0], t.qd[0]]))
+
     def catch_action(self, e) -> np.ndarray:
         """The LQR catch's action at the state error ``e`` (``x - upright``, wrapped): ``-K e`` as a fraction of the
         actuated joints' torque limits, clipped to the action space (inside its basin or not)."""
@@ -495,7 +500,7 @@ class SwingUpController:
         self._t = t.t[0]
         k = self._k
         self._k += 1
-        e = self.cost.error(np.concatenate([q, qd]))
+        e = self.state_error()
         if self.in_basin(e):
             return self.catch_action(e)
         j = k - self._k0

@@ -50,8 +50,8 @@ def with_noise(policy_factory, sigma: float, seed: int = 0):
 
 def catch_alone(env):
     """The baseline's LQR catch alone (:meth:`~mr_gym.envs.baselines.SwingUpController.catch_action`)."""
-    controller, physics = SwingUpController(env), env.unwrapped.task.physics
-    return lambda obs: controller.catch_action(controller.cost.error(np.concatenate([physics.q[0], physics.qd[0]])))
+    controller = SwingUpController(env)
+    return lambda obs: controller.catch_action(controller.state_error())
 
 
 def main(argv=None) -> None:

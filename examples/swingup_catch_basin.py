@@ -18,7 +18,6 @@ geometry, not by the motor's strength.
 import sys
 
 import gymnasium as gym
-import numpy as np
 
 import mr_gym  # noqa: F401 - registers the ids
 from mr_gym.envs.baselines import SwingUpController
@@ -36,8 +35,7 @@ def caught(env_id: str, spread: float, scale: float, episodes: int) -> float:
     for seed in range(episodes):
         env.reset(seed=seed)
         for _ in range(150):
-            e = catch.cost.error(np.concatenate([physics.q[0], physics.qd[0]]))
-            *_, info = env.step(catch.catch_action(e))
+            *_, info = env.step(catch.catch_action(catch.state_error()))
             if info["is_success"]:
                 wins += 1
                 break
