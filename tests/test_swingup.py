@@ -334,3 +334,40 @@ def test_the_catch_clone_example_shows_the_acrobot_needs_a_standardised_observat
     for flag in ("--episodes", "--epochs"):
         bad = run_example("swingup_catch_clone", flag, "0", check=False)
         assert bad.returncode == 2 and f"{flag} must be a whole number >= 1" in bad.stderr, bad.stderr
+
+
+def test_the_es_example_learns_toward_the_catch_whose_gate_holds_the_top(tmp_path):
+    """``python examples/swingup_es.py`` as a user runs it, in a fresh process: with no training the policy is the
+    LQR catch inside its cost-to-go basin (it holds nearly every start within 0.02 rad of upright, as
+    ``examples/swingup_catch_basin.py`` measures the catch, and the untrained network alone holds none, so the
+    gate and the error computed from the observation are the catch's); a few generations of evolution strategies
+    raise the fitness (the closest approach to the basin) and write the learning curve, and the policy saved is the
+    one loaded (the same final success and error on the same episodes), which DAgger distils into one network;
+    bad arguments are refused by name (docs/training.md, "The swing-up learnt by evolution strategies")."""
+    import re
+
+    top = ("--generations", "0", "--episodes", "20", "--env-kwarg", "start=upright", "--env-kwarg", "start_spread=0.02")
+    for flag, least, most in (((), 85, 100), (("--no-catch",), 0, 20)):
+        out = run_example("swingup_es", *top, *flag).stdout
+        row = re.findall(r"\| mr/AcrobotSwingUp-v0 \| (LQR|none) \| approach \| 0 \| (\d+) % \|", out)
+        assert len(row) == 1 and least <= int(row[0][1]) <= most, (flag, out)
+    curve = tmp_path / "curve.png"
+    saved = tmp_path / "policy.npz"
+    args = ("--generations", "30", "--pairs", "32", "--episodes", "10", "--eval-every", "10", "--plot", str(curve),
+            "--save", str(saved))  # fmt: skip
+    out = run_example("swingup_es", *args).stdout
+    fitness = [float(x) for x in re.findall(r"fitness (-?[\d.]+) \(best", out)]
+    assert len(fitness) == 3 and fitness[-1] > fitness[0] + 0.5, out
+    assert curve.stat().st_size > 1000, out
+    with np.load(saved) as policy:  # the curve's three points, the parameters of a [32, 32] network on 12 inputs
+        assert policy["curve"].shape == (3, 3) and policy["theta"].shape == (12 * 32 + 32 + 32 * 32 + 32 + 32 + 1,)
+    row = re.findall(r"\| LQR \| approach \| 30 \| (\d+ %) \|.*\| ([\d.]+) rad \|", out)
+    loaded = run_example("swingup_es", "--load", str(saved), "--episodes", "10", "--distill", "1").stdout
+    assert len(row) == 1 and re.findall(r"\| LQR \| approach \| 30 \| (\d+ %) \|.*\| ([\d.]+) rad \|", loaded) == row
+    distilled = re.findall(r"\| \[256, 256\] ReLU \(1\) \| 256000 \| ([\d.]+) \| (\d+) % \|", loaded)
+    assert len(distilled) == 1 and float(distilled[0][0]) < 1.0, loaded  # two rounds of 500 steps of 256 arms
+    for bad, message in ((("--pairs", "0"), "--pairs must be a whole number >= 1"),
+                         (("--minutes", "0"), "--minutes must be a positive number"),
+                         (("--env-kwarg", "start"), "--env-kwarg must be KEY=VALUE")):  # fmt: skip
+        result = run_example("swingup_es", *bad, check=False)
+        assert result.returncode == 2 and message in result.stderr, (bad, result.stderr)
