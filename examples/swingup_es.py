@@ -49,9 +49,11 @@ import numpy as np
 
 import mr_gym  # noqa: F401 - registers the ids
 from mr_gym.envs.baselines import SwingUpController, evaluate
+from mr_gym.envs.training.config import parse_pairs
+from mr_gym.envs.training.errors import RunError
 
 #: the errors to upright zoomed in by these scales (rad, rad/s) in the network's input
-ZOOM = (0.1, 1.0)
+ZOOMS = ((0.1, 1.0),)
 #: the curve's evaluation seeds (the final evaluation's are 0 .. episodes - 1, as the training table's)
 CURVE_SEED = 10_000
 
@@ -80,6 +82,15 @@ class Catch:
         """The LQR's cost-to-go ``x^T P x`` over ``P_11``: the squared shoulder error (rad^2) that costs as much."""
         return np.einsum("ni,ij,nj->n", x, self.P, x) / self.P[0, 0]
 
+    def features(self, obs, zooms):
+        """The observation, then ``tanh(e / a)`` of the angles' errors for each zoom ``(a, w)``, then
+        ``tanh(qd / w)`` of the speeds for each."""
+        x = self.state_error(obs)
+        n = self.n
+        angles = [np.tanh(x[:, :n] / a) for a, _ in zooms]
+        speeds = [np.tanh(x[:, n:] / w) for _, w in zooms]
+        return np.concatenate([obs, *angles, *speeds], axis=1)
+
     def action(self, x):
         """``-K x`` as a fraction of the motor, clipped (:meth:`SwingUpController.catch_action`, batched)."""
         return np.clip(-(x @ self.K.T) / self.tau_limit, -1.0, 1.0)
@@ -101,9 +112,7 @@ class Networks:
         self.mean, self.var, self.count = np.zeros(d), np.ones(d), 1e-4
 
     def features(self, obs):
-        x = self.catch.state_error(obs)
-        n = self.catch.n
-        return np.concatenate([obs, np.tanh(x[:, :n] / ZOOM[0]), np.tanh(x[:, n:] / ZOOM[1])], axis=1)
+        return self.catch.features(obs, ZOOMS)
 
     def update_statistics(self, f):
         """Fold a batch of features into the running mean and variance (Chan et al.'s parallel update)."""
@@ -221,19 +230,21 @@ def load(args):
         )
 
 
+def single_or_batch(policy):
+    """``policy`` (a batch of observations ``(N, d)`` to actions) taking a single env's ``(d,)`` as well."""
+
+    def either(obs):
+        obs = np.asarray(obs, dtype=float)
+        a = policy(obs.reshape(-1, obs.shape[-1]))
+        return a[0] if obs.ndim == 1 else a
+
+    return either
+
+
 def policy_factory(nets: Networks, theta, basin: float):
     """The trained policy as :func:`~mr_gym.envs.baselines.evaluate` takes it (``env -> obs -> action``)."""
-
-    def factory(env):
-        def policy(obs):
-            obs = np.asarray(obs, dtype=float)
-            single = obs.ndim == 1
-            a = act(nets, theta[None].repeat(1 if single else len(obs), 0), obs.reshape(-1, obs.shape[-1]), basin)
-            return a[0] if single else a
-
-        return policy
-
-    return factory
+    policy = single_or_batch(lambda obs: act(nets, np.repeat(theta[None], len(obs), 0), obs, basin))
+    return lambda env: policy
 
 
 #: the distilled network's input: the observation and the errors to upright at two zooms (rad, rad/s)
@@ -252,12 +263,9 @@ def distill(env_id, teacher, catch: Catch, rounds: int, arms: int = 256, epochs:
     import torch
 
     kwargs = dict(env_kwargs or {})
-    n = catch.n
 
     def features(obs):
-        x = catch.state_error(obs)
-        zoomed = [np.tanh(x[:, :n] / a) for a, _ in STUDENT_ZOOMS] + [np.tanh(x[:, n:] / w) for _, w in STUDENT_ZOOMS]
-        return np.concatenate([obs, *zoomed], axis=1)
+        return catch.features(obs, STUDENT_ZOOMS)
 
     venv = gym.make_vec(env_id, num_envs=arms, vectorization_mode="vector_entry_point", **kwargs)
     d = features(np.zeros((1, venv.single_observation_space.shape[0]))).shape[1]
@@ -267,13 +275,11 @@ def distill(env_id, teacher, catch: Catch, rounds: int, arms: int = 256, epochs:
     optimizer = torch.optim.Adam(net.parameters(), lr=1e-3)
     scale = [np.zeros(d), np.ones(d)]
 
+    @single_or_batch
     def student(obs):
-        obs = np.asarray(obs, dtype=float)
-        single = obs.ndim == 1
-        f = (features(obs.reshape(-1, obs.shape[-1])) - scale[0]) / scale[1]
+        f = (features(obs) - scale[0]) / scale[1]
         with torch.no_grad():
-            a = torch.tanh(net(torch.as_tensor(f, dtype=torch.float32))).numpy()
-        return a[0] if single else a
+            return torch.tanh(net(torch.as_tensor(f, dtype=torch.float32))).numpy()
 
     rng = np.random.default_rng(0)
     X, Y, history = [], [], []
@@ -333,14 +339,15 @@ def _positive(name):
 
 
 def _kwarg(text):
-    key, sep, value = text.partition("=")
+    """One ``--env-kwarg KEY=VALUE``, its value read as ``mr-gym train --env-kwarg`` reads it (TOML: ``0.02``,
+    ``[false, true]``; a bare word a string)."""
+    key, sep, _ = text.partition("=")
     if not sep or not key:
         raise argparse.ArgumentTypeError(f"--env-kwarg must be KEY=VALUE; got {text!r}")
     try:
-        value = float(value) if any(c in value for c in ".e") else int(value)
-    except ValueError:
-        pass
-    return key, value
+        return next(iter(parse_pairs([text], "--env-kwarg").items()))
+    except RunError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 def main(argv=None):
