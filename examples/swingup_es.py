@@ -1,6 +1,6 @@
 """The Acrobot's swing-up learnt by evolution strategies, to where the model's LQR catch holds it.
 
-    python examples/swingup_es.py [--minutes 15] [--seed 0] [--plot PNG] [--gif GIF] [--save NPZ] [--no-catch]
+    python examples/swingup_es.py [--minutes 15] [--seed 0] [--plot PNG] [--gif GIF] [--save NPZ] [--keep-best] [--no-catch]
                                   [--fitness approach|return] [--env ID] [--env-kwarg KEY=VALUE ...]
     python examples/swingup_es.py --load NPZ [--distill ROUNDS] [--gif GIF]
 
@@ -31,7 +31,8 @@ told how near it came:
 The policy, network and catch, is evaluated as the training table's runs are
 (:func:`mr_gym.envs.baselines.evaluate`: 100 seeded episodes, success at the episode's end: every joint within
 0.2 rad of upright for the last 2 s); the learning curve on 100 other seeded episodes every ``--eval-every``
-generations, with its progress printed. The result (docs/training.md, "The swing-up learnt by evolution
+generations, with its progress printed; the curve moves between about 50 and 100 % once up, so ``--keep-best``
+ends with its best point's policy (chosen on the curve's episodes, evaluated on the final's) instead of the last. The result (docs/training.md, "The swing-up learnt by evolution
 strategies": 95 to 100 % over three seeds in 15 min) is a hybrid, the swing learnt and the catch the model's,
 and a deterministic function of the state, so ``--distill ROUNDS`` then distils it into one network by DAgger
 (:func:`distill`; 94 % after 6 rounds, no model at run time). ``--save`` writes the trained policy and ``--load``
@@ -184,6 +185,7 @@ def train(args, log=print):
     theta, m, v = nets.theta0.copy(), np.zeros_like(nets.theta0), np.zeros_like(nets.theta0)
     curve_seeds = np.arange(CURVE_SEED, CURVE_SEED + args.episodes)
     curve, steps, start, g = [], 0, time.perf_counter(), 0
+    best = None  # (success, generation, parameters, input mean, input variance) of the curve's best point
     while (args.generations is None and time.perf_counter() - start < 60 * args.minutes) or (
         args.generations is not None and g < args.generations
     ):
@@ -205,9 +207,17 @@ def train(args, log=print):
                                    args.fitness)  # fmt: skip
             minutes = (time.perf_counter() - start) / 60
             curve.append((minutes, steps, float(held.mean())))
+            if best is None or held.mean() > best[0]:  # the earliest of equal points
+                best = (float(held.mean()), g, theta.copy(), nets.mean.copy(), nets.var.copy())
             log(f"generation {g} ({minutes:.1f} min, {steps / 1e6:.1f} M steps): fitness {fit.mean():.2f} (best {fit.max():.2f}), "
                 f"the population's success {100 * success.mean():.0f} %; the policy's {100 * held.mean():.0f} %, "
                 f"final error {err.mean():.2f} rad")  # fmt: skip
+    if args.keep_best and best is not None:
+        _, kept, theta, nets.mean, nets.var = best
+        _, held, err, _ = rollout(curve_env, nets, np.repeat(theta[None], args.episodes, 0), curve_seeds, basin,
+                                  args.fitness)  # fmt: skip
+        log(f"kept the curve's best: generation {kept} of {g}; on the curve's episodes again {100 * held.mean():.0f} %, "
+            f"final error {err.mean():.2f} rad")  # fmt: skip
     venv.close()
     curve_env.close()
     return nets, theta, basin, curve, g
@@ -371,6 +381,8 @@ def main(argv=None):
     p.add_argument("--episodes", type=_count("--episodes"), default=100)
     p.add_argument("--eval-every", type=_count("--eval-every"), default=10, help="generations between curve points")
     p.add_argument("--env-kwarg", type=_kwarg, action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--keep-best", action="store_true",
+                   help="end with the policy of the curve's best point (its episodes apart from the final evaluation's), not the last")  # fmt: skip
     p.add_argument("--plot", help="write the learning curve (success against minutes) to this PNG")
     p.add_argument("--gif", help="write one seeded episode of the trained policy to this GIF")
     p.add_argument("--save", help="write the trained policy (parameters, input statistics, basin) to this .npz")

@@ -366,6 +366,15 @@ def test_the_es_example_learns_toward_the_catch_whose_gate_holds_the_top(tmp_pat
     assert len(row) == 1 and re.findall(r"\| LQR \| approach \| 30 \| (\d+ %) \|.*\| ([\d.]+) rad \|", loaded) == row
     distilled = re.findall(r"\| \[256, 256\] ReLU \(1\) \| 256000 \| ([\d.]+) \| (\d+) % \|", loaded)
     assert len(distilled) == 1 and float(distilled[0][0]) < 1.0, loaded  # two rounds of 500 steps of 256 arms
+    # --keep-best ends with the curve's best point's policy (success, then the earliest), its parameters and input
+    # statistics both: flown again on the curve's episodes it has that point's success and final error
+    out = run_example("swingup_es", "--generations", "30", "--pairs", "32", "--episodes", "10", "--keep-best").stdout
+    points = re.findall(r"generation (\d+) \(.*the policy's (\d+) %, final error ([\d.]+) rad", out)
+    kept = re.findall(r"kept the curve's best: generation (\d+) of 30; on the curve's episodes again (\d+) %, "
+                      r"final error ([\d.]+) rad", out)  # fmt: skip
+    assert len(points) == 3 and len(kept) == 1, out
+    best = max(points, key=lambda p: (int(p[1]), -int(p[0])))
+    assert kept[0] == best, out
     for bad, message in ((("--pairs", "0"), "--pairs must be a whole number >= 1"),
                          (("--minutes", "0"), "--minutes must be a positive number"),
                          (("--env-kwarg", "start"), "--env-kwarg must be KEY=VALUE")):  # fmt: skip
