@@ -1,7 +1,7 @@
 """The Acrobot's swing-up learnt by evolution strategies, to where the model's LQR catch holds it.
 
-    python examples/swingup_es.py [--minutes 15] [--seed 0] [--plot PNG] [--gif GIF] [--save NPZ] [--keep-best] [--no-catch]
-                                  [--fitness approach|return] [--env ID] [--env-kwarg KEY=VALUE ...]
+    python examples/swingup_es.py [--minutes 15] [--seed 0] [--plot PNG] [--gif GIF] [--save NPZ] [--keep-best]
+                                  [--no-catch] [--fitness approach|return] [--env ID] [--env-kwarg KEY=VALUE ...]
     python examples/swingup_es.py --load NPZ [--distill ROUNDS] [--gif GIF]
 
 Every policy-gradient run of the Acrobot in docs/training.md ends at 0 %: the arm swings high, through the top,
@@ -32,8 +32,9 @@ The policy, network and catch, is evaluated as the training table's runs are
 (:func:`mr_gym.envs.baselines.evaluate`: 100 seeded episodes, success at the episode's end: every joint within
 0.2 rad of upright for the last 2 s); the learning curve on 100 other seeded episodes every ``--eval-every``
 generations, with its progress printed; the curve moves between about 50 and 100 % once up, so ``--keep-best``
-ends with its best point's policy (chosen on the curve's episodes, evaluated on the final's) instead of the last. The result (docs/training.md, "The swing-up learnt by evolution
-strategies": 95 to 100 % over three seeds in 15 min) is a hybrid, the swing learnt and the catch the model's,
+ends with its best point's policy (chosen on the curve's episodes, evaluated on the final's) instead of the
+last. The result (docs/training.md, "The swing-up learnt by evolution strategies": 95 to 100 % over three
+seeds in 15 min) is a hybrid, the swing learnt and the catch the model's,
 and a deterministic function of the state, so ``--distill ROUNDS`` then distils it into one network by DAgger
 (:func:`distill`; 94 % after 6 rounds, no model at run time). ``--save`` writes the trained policy and ``--load``
 reads it instead of training. The training is numpy only; the distillation needs torch (the ``rl`` extra).
