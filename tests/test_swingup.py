@@ -354,7 +354,7 @@ def test_the_es_example_learns_toward_the_catch_whose_gate_holds_the_top(tmp_pat
     curve = tmp_path / "curve.png"
     saved = tmp_path / "policy.npz"
     args = ("--generations", "30", "--pairs", "32", "--episodes", "10", "--eval-every", "10", "--plot", str(curve),
-            "--save", str(saved))  # fmt: skip
+            "--save", str(saved), "--keep-best")  # fmt: skip
     out = run_example("swingup_es", *args).stdout
     fitness = [float(x) for x in re.findall(r"fitness (-?[\d.]+) \(best", out)]
     assert len(fitness) == 3 and fitness[-1] > fitness[0] + 0.5, out
@@ -366,9 +366,9 @@ def test_the_es_example_learns_toward_the_catch_whose_gate_holds_the_top(tmp_pat
     assert len(row) == 1 and re.findall(r"\| LQR \| approach \| 30 \| (\d+ %) \|.*\| ([\d.]+) rad \|", loaded) == row
     distilled = re.findall(r"\| \[256, 256\] ReLU \(1\) \| 256000 \| ([\d.]+) \| (\d+) % \|", loaded)
     assert len(distilled) == 1 and float(distilled[0][0]) < 1.0, loaded  # two rounds of 500 steps of 256 arms
-    # --keep-best ends with the curve's best point's policy (success, then the earliest), its parameters and input
-    # statistics both: flown again on the curve's episodes it has that point's success and final error
-    out = run_example("swingup_es", "--generations", "30", "--pairs", "32", "--episodes", "10", "--keep-best").stdout
+    # --keep-best (in the run above, whose kept policy is the one saved and loaded) ends with the curve's best
+    # point's policy (success, then the earliest), its parameters and input statistics both: flown again on the
+    # curve's episodes it has that point's success and final error
     points = re.findall(r"generation (\d+) \(.*the policy's (\d+) %, final error ([\d.]+) rad", out)
     kept = re.findall(r"kept the curve's best: generation (\d+) of 30; on the curve's episodes again (\d+) %, "
                       r"final error ([\d.]+) rad", out)  # fmt: skip
